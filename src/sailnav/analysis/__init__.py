@@ -1,0 +1,1 @@
+"""Lie-algebraic controllability analysis and the NMPC constraint margins it yields."""

@@ -1,0 +1,1 @@
+"""Controllers: NMPC (baseline and controllability-aware) and guidance baselines."""

@@ -1,0 +1,1 @@
+"""The minimum-expected-time stochastic sailing planner (Miles and Vladimirsky)."""

@@ -1,0 +1,1 @@
+"""Integrators and plant simulation with an explicit termination status."""

@@ -1,0 +1,1 @@
+"""Scenarios, closed-loop runs and Monte Carlo studies."""

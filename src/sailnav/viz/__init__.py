@@ -1,0 +1,1 @@
+"""Figures of runs, plans, margins and studies."""

@@ -1,0 +1,1 @@
+"""True-wind processes (constant, stochastic direction, scripted shifts, gusts) and waves."""

@@ -172,7 +172,7 @@ class Polar:
         """Write the polar as a ``.pol`` file, atomically; returns the path."""
         fs, fw = _unit_factor(speed_unit), _unit_factor(tws_unit)
         path = Path(path)
-        lines = [sep.join(["TWA\\TWS", *(f"{w / fw:g}" for w in self.tws)])]
+        lines = [sep.join(["TWA\\TWS", *(f"{w / fw:.6g}" for w in self.tws)])]
         for a, row in zip(self.twa_deg, self.speed, strict=True):
             lines.append(sep.join([f"{a:g}", *(f"{s / fs:.4f}" for s in row)]))
         atomic_write_text(path, "\n".join(lines) + "\n")

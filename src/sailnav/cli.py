@@ -1,0 +1,160 @@
+"""The ``sailnav`` command line: one subcommand per job.
+
+``sailnav demo``      the main job (see README)
+``sailnav simulate``  the yacht under a fixed steering law, figure + CSV + NetCDF
+``sailnav polar``     the model's steady-state speed polar, as a ``.pol`` file and a figure
+``sailnav plan``      the stochastic planner (see ``sailnav plan --help``)
+``sailnav analyze``   the controllability analysis report (see ``sailnav analyze --help``)
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sailnav.errors import ConfigError
+
+__all__ = ["main"]
+
+# Subcommands implemented by a subpackage's own ``*_main(argv)`` entry point.
+_DELEGATED = {
+    "plan": ("sailnav.planner.cli", "plan_main", "solve the stochastic planner"),
+    "analyze": ("sailnav.analysis.cli", "analyze_main", "controllability analysis report"),
+}
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from sailnav.model.params import load_boat
+    from sailnav.model.yacht import YachtModel
+    from sailnav.sim.simulate import Plant, simulate
+    from sailnav.wind.base import direction_to_from_deg
+
+    model = YachtModel(load_boat(args.boat))
+    to = float(direction_to_from_deg(args.wind_from))
+
+    def wind(t: np.ndarray) -> np.ndarray:
+        n = np.size(t)
+        return np.column_stack([np.full(n, args.wind_speed), np.full(n, to)])
+
+    target = np.deg2rad(args.heading)
+    rmax = np.deg2rad(model.boat.rudder.max_angle_deg)
+
+    def law(t: float, x: np.ndarray) -> list[float]:
+        err = np.arctan2(np.sin(x[3] - target), np.cos(x[3] - target))
+        return [float(np.clip(-0.5 * err, -rmax, rmax)), np.deg2rad(args.sheet)]
+
+    x0 = np.array([0, 0, 0, np.deg2rad(args.start_heading), args.start_speed, 0, 0, 0])
+    t0 = time.perf_counter()
+    res = simulate(Plant(model, wind, dt=args.dt), x0, law, args.duration, args.dt_control)
+    wall = time.perf_counter() - t0
+    res.meta = {"command": "simulate", **{k: v for k, v in vars(args).items()
+                                          if k != "func"}}
+    out = Path(args.out)
+    nc, csv = res.save(out / "simulation")
+    res.plot(out / "simulation")
+    xe = res.x[-1]
+    print(f"{model.describe()}: {res.t[-1]:.1f} s simulated in {wall * 1e3:.0f} ms, "
+          f"status {res.status}")
+    print(f"final position ({xe[0]:.1f}, {xe[1]:.1f}) m, heading "
+          f"{np.rad2deg(xe[3]) % 360:.1f} deg, heel {np.rad2deg(xe[2]):.2f} deg, "
+          f"speed {np.hypot(xe[4], xe[5]):.2f} m/s")
+    print(f"wrote {nc}, {csv}, {out / 'simulation.png'}")
+    return 0
+
+
+def _polar(args: argparse.Namespace) -> int:
+    from sailnav.model.params import load_boat
+    from sailnav.model.vpp import compute_polar
+    from sailnav.model.yacht import YachtModel
+    from sailnav.viz.polar_plots import plot_polar
+
+    model = YachtModel(load_boat(args.boat))
+    t0 = time.perf_counter()
+    pol = compute_polar(model, np.asarray(args.tws, dtype=float))
+    print(f"polar of {model.boat.name} at TWS {args.tws} m/s: {len(pol.twa_deg)} angles in "
+          f"{time.perf_counter() - t0:.2f} s")
+    for w in pol.tws:
+        up, a_up = pol.best_vmg(w)
+        dn, a_dn = pol.best_vmg(w, upwind=False)
+        print(f"  TWS {w:.2f} m/s: best upwind VMG {up:.2f} m/s at {a_up:.0f} deg, downwind "
+              f"{dn:.2f} m/s at {a_dn:.0f} deg, max speed {pol.at_tws(w)[1].max():.2f} m/s")
+    out = Path(args.out)
+    path = pol.write_pol(out / "polar.pol")
+    plot_polar(pol, out / "polar")
+    print(f"wrote {path} and {out / 'polar.png'}")
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    """Until the closed-loop case lands: the authors' demo manoeuvre and the model's polar."""
+    out = Path(args.out)
+    sim = argparse.Namespace(boat=None, wind_speed=4.0, wind_from=0.0, heading=-90.0,
+                             start_heading=90.0, start_speed=3.0, sheet=30.0, duration=40.0,
+                             dt=0.05, dt_control=0.2, out=str(out))
+    print("== the 12 m yacht tacking from heading 90 to -90 deg in 4 m/s wind from the North")
+    _simulate(sim)
+    print("== the model's own polar at 4 m/s")
+    return _polar(argparse.Namespace(boat=None, tws=[4.0], out=str(out)))
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sailnav", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    d = sub.add_parser("demo", help="the main job: run the demonstration case")
+    d.add_argument("--out", default="out/demo", help="output folder")
+    d.set_defaults(func=_demo)
+
+    s = sub.add_parser("simulate", help="simulate the yacht under a heading-hold law")
+    s.add_argument("--boat", default=None, help="boat TOML file (default: the 12 m yacht)")
+    s.add_argument("--wind-speed", type=float, default=4.0, help="true wind speed, m/s")
+    s.add_argument("--wind-from", type=float, default=0.0,
+                   help="direction the wind comes from, deg clockwise from North")
+    s.add_argument("--heading", type=float, default=-90.0, help="heading to hold, deg")
+    s.add_argument("--start-heading", type=float, default=90.0, help="initial heading, deg")
+    s.add_argument("--start-speed", type=float, default=3.0, help="initial surge, m/s")
+    s.add_argument("--sheet", type=float, default=30.0, help="sheet delta_s_bar, deg")
+    s.add_argument("--duration", type=float, default=40.0, help="simulated time, s")
+    s.add_argument("--dt", type=float, default=0.05, help="internal RK4 step, s")
+    s.add_argument("--dt-control", type=float, default=0.2, help="control interval, s")
+    s.add_argument("--out", default="out/simulate", help="output folder")
+    s.set_defaults(func=_simulate)
+
+    q = sub.add_parser("polar", help="the model's steady-state speed polar")
+    q.add_argument("--boat", default=None, help="boat TOML file")
+    q.add_argument("--tws", type=float, nargs="+", default=[4.0], help="true wind speeds, m/s")
+    q.add_argument("--out", default="out/polar", help="output folder")
+    q.set_defaults(func=_polar)
+
+    for name, (_, _, text) in _DELEGATED.items():
+        sub.add_parser(name, help=text, add_help=False)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``sailnav`` command."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in _DELEGATED:
+        mod, fn, _ = _DELEGATED[argv[0]]
+        try:
+            entry = getattr(importlib.import_module(mod), fn)
+        except (ImportError, AttributeError):
+            print(f"sailnav {argv[0]}: not available in this installation", file=sys.stderr)
+            return 2
+        return int(entry(argv[1:]) or 0)
+    args = _parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,191 @@
+"""Validated settings of a planner problem (pydantic; unknown keys are rejected).
+
+Physical units throughout: distances in metres, speeds in m/s, times in seconds, the drift
+``a`` in rad/s and the volatility ``sigma`` in rad/sqrt(s). The non-dimensional reference
+problem of Miles & Vladimirsky is :meth:`PlannerProblem.reference` (same numbers, read as
+non-dimensional units). A scenario file embeds the settings as a TOML table, e.g.::
+
+    [planner]
+    target_radius = 2.0      # m
+    r_max = 100.0            # m
+    tack_time = 5.0          # s
+    drift = 0.0              # rad/s
+    volatility = 0.05        # rad/sqrt(s)
+    [planner.polar]
+    source = "sun_odyssey_40_8kn"
+    wind_speed = 4.0         # m/s
+    [planner.grid]
+    dr = 0.25                # m
+    dtheta = 0.0125          # rad
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from sailnav.errors import ConfigError, load_toml, validate_mapping
+
+__all__ = ["GridSettings", "PlannerProblem", "PolarSettings", "SolverSettings"]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class PolarSettings(_Strict):
+    """Where the boat speeds come from."""
+
+    source: str = Field("sun_odyssey_40_8kn", description="path of a .pol file, or the name "
+                        "of a table packaged in sailnav/model/data")
+    speed_unit: Literal["kn", "m/s"] = Field("kn", description="unit of the file's speeds")
+    tws_unit: Literal["kn", "m/s"] = Field("kn", description="unit of the file's wind speeds")
+    wind_speed: float | None = Field(None, gt=0.0, description="true wind speed (m/s) at "
+                                     "which the polar is read; None for a one-column polar")
+    max_speed: float | None = Field(None, gt=0.0, description="scale all speeds so that the "
+                                    "largest equals this (the reference problem uses 0.05)")
+
+
+class GridSettings(_Strict):
+    """Discretisation of the state and of the controls."""
+
+    dr: float = Field(gt=0.0, description="row spacing (m); at most target_radius / 2")
+    dtheta: float = Field(gt=0.0, le=2.0 * math.pi / 16, description="angle spacing (rad); "
+                          "rounded so that 2 pi is a whole number of cells")
+    controls: Literal["table"] | int = Field("table", description="'table' (the polar's "
+                                             "angles) or a number >= 3 of uniform angles")
+
+    @model_validator(mode="after")
+    def _check_controls(self) -> GridSettings:
+        if not isinstance(self.controls, str) and self.controls < 3:
+            raise ValueError(f"controls: a number of uniform angles must be >= 3, got "
+                             f"{self.controls}")
+        return self
+
+
+class SolverSettings(_Strict):
+    """Iteration of the discrete dynamic programming equations."""
+
+    step: Literal["rowwise", "standard"] = Field("rowwise", description="semi-Lagrangian "
+                                                 "step: row-wise (nearly causal) or standard")
+    switch_iterations: int = Field(50, ge=1, le=1000, description="fixed-point iterations of "
+                                   "the switch coupling within a row (row-wise step); 1 is "
+                                   "the plain node-by-node Gauss-Seidel order")
+    gauss_hermite: int = Field(3, ge=1, le=21, description="Gauss-Hermite points of the "
+                               "wind change during a switch")
+    tol: float = Field(1e-8, gt=0.0, description="stop when the largest change of a sweep is "
+                       "below this (s)")
+    max_sweeps: int = Field(1000, ge=1, description="give up after this many sweeps")
+    threads: Literal["auto"] | int = Field("auto", description="threads of the row-wise "
+                                           "sweep: 'auto' or a number >= 1")
+
+    @model_validator(mode="after")
+    def _check_threads(self) -> SolverSettings:
+        if not isinstance(self.threads, str) and self.threads < 1:
+            raise ValueError(f"threads must be 'auto' or >= 1, got {self.threads}")
+        return self
+
+
+class PlannerProblem(_Strict):
+    """A minimum-expected-time sailing problem in relative coordinates ``(r, theta, tack)``.
+
+    The target is the disc ``r <= target_radius``; the domain ends at ``r_max`` (a move that
+    would leave it is forbidden). The wind direction drifts at ``drift`` and diffuses with
+    ``volatility``; a tack switch costs ``tack_time`` during which the boat stays in place
+    while the wind keeps changing.
+    """
+
+    target_radius: float = Field(gt=0.0, description="R_B: radius of the target disc (m)")
+    r_max: float = Field(gt=0.0, description="outer radius of the domain (m)")
+    tack_time: float = Field(gt=0.0, description="C: time lost per tack switch (s)")
+    drift: float = Field(0.0, description="a: mean rate of change of theta (rad/s); a > 0 "
+                         "means the wind-from bearing veers clockwise")
+    volatility: float = Field(0.0, ge=0.0, description="sigma: volatility of the wind "
+                              "direction (rad/sqrt(s))")
+    polar: PolarSettings = Field(default_factory=PolarSettings)
+    grid: GridSettings
+    solver: SolverSettings = Field(default_factory=SolverSettings)
+
+    @model_validator(mode="after")
+    def _check_geometry(self) -> PlannerProblem:
+        rb, rmax, dr = self.target_radius, self.r_max, self.grid.dr
+        if rb >= rmax:
+            raise ValueError(f"target_radius must be < r_max = {rmax:g}, got {rb:g}")
+        if dr > rb / 2.0:
+            raise ValueError(f"grid.dr = {dr:g} is too coarse to resolve the target: allowed "
+                             f"(0, target_radius / 2] = (0, {rb / 2.0:g}]")
+        if (rmax - rb) / dr < 4.0:
+            raise ValueError(f"grid.dr = {dr:g} leaves fewer than 4 rows between "
+                             f"target_radius and r_max: allowed (0, {(rmax - rb) / 4.0:g}]")
+        return self
+
+    # ---------------------------------------------------------------- builders
+    @classmethod
+    def from_mapping(cls, data: dict[str, Any], source: str = "<planner settings>"
+                     ) -> PlannerProblem:
+        """Validate a mapping; errors are :class:`~sailnav.errors.ConfigError` naming keys."""
+        return validate_mapping(cls, data, source)
+
+    @classmethod
+    def from_toml(cls, path: str | Path, table: str | None = "planner") -> PlannerProblem:
+        """Read the settings from a TOML file (its ``[planner]`` table, or the whole file).
+
+        A relative ``polar.source`` path is taken relative to the file's folder.
+        """
+        path = Path(path)
+        data = load_toml(path)
+        if table is not None and table in data:
+            data = data[table]
+        elif table is not None and "grid" not in data:
+            raise ConfigError(f"{path}: no [{table}] table", source=str(path), key=table)
+        src = (data.get("polar") or {}).get("source")
+        if isinstance(src, str) and (path.parent / src).exists():
+            data = {**data, "polar": {**data["polar"], "source": str(path.parent / src)}}
+        return validate_mapping(cls, data, str(path))
+
+    @classmethod
+    def reference(cls, g: int = 4, volatility: float = 0.0, drift: float = 0.0,
+                  controls: Literal["table"] | int = "table",
+                  step: Literal["rowwise", "standard"] = "rowwise",
+                  **solver: Any) -> PlannerProblem:
+        """The authors' non-dimensional reference problem at granularity ``g``.
+
+        ``R_B = 0.1``, ``r_max = 2``, ``C = 2``, the Sun Odyssey 40 table (TWS 8 kn) scaled to a
+        maximum speed of 0.05, ``dr = 0.02 / g`` and ``dtheta = 0.05 / g`` (rounded to an exactly
+        periodic grid: 503 angles at ``g = 4``).
+
+        Parameters
+        ----------
+        g
+            Granularity (>= 1).
+        volatility, drift
+            ``sigma`` and ``a``.
+        controls, step
+            Control set and semi-Lagrangian step.
+        **solver
+            Further :class:`SolverSettings` fields.
+        """
+        if int(g) < 1:
+            raise ConfigError(f"key 'g': granularity must be an integer >= 1, got {g}", key="g")
+        return cls.from_mapping({
+            "target_radius": 0.1, "r_max": 2.0, "tack_time": 2.0,
+            "drift": drift, "volatility": volatility,
+            "polar": {"source": "sun_odyssey_40_8kn", "max_speed": 0.05},
+            "grid": {"dr": 0.02 / g, "dtheta": 0.05 / g, "controls": controls},
+            "solver": {"step": step, **solver},
+        }, source="PlannerProblem.reference")
+
+    def with_changes(self, **changes: Any) -> PlannerProblem:
+        """A validated copy with top-level fields replaced (nested ones as mappings)."""
+        data = self.model_dump()
+        for key, val in changes.items():
+            if isinstance(val, dict) and isinstance(data.get(key), dict):
+                data[key] = {**data[key], **val}
+            elif isinstance(val, BaseModel):
+                data[key] = val.model_dump()
+            else:
+                data[key] = val
+        return self.from_mapping(data, source="PlannerProblem.with_changes")

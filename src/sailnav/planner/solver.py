@@ -1,0 +1,133 @@
+"""Solve the planner's quasi-variational inequality by Gauss-Seidel sweeps.
+
+``V(r, theta, q) = min( min_u [steering candidate], C + E[V(r, theta', 3 - q)] )``, ``V = 0`` in
+the target, with ``theta' ~ N(theta + a C, sigma^2 C)`` by Gauss-Hermite quadrature. See
+:mod:`sailnav.planner.kernels` for the sweeps and ``docs/planner.md`` for the decisions.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numba
+import numpy as np
+
+from sailnav.errors import ConfigError
+from sailnav.model.polar import Polar
+from sailnav.planner import kernels
+from sailnav.planner.controls import ControlSet, load_polar
+from sailnav.planner.grid import Grid
+from sailnav.planner.problem import PlannerProblem
+from sailnav.planner.result import PlanResult, SolveStats
+from sailnav.planner.threads import configure_threading, resolve_threads, threading_layer
+
+__all__ = ["compile_kernels", "gauss_hermite_shifts", "solve"]
+
+
+def gauss_hermite_shifts(n: int, drift: float, volatility: float, tack_time: float,
+                         dtheta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Angle shifts of the switch operator as whole cells, cell fractions and weights.
+
+    ``E[f(theta')] ~ sum_m w_m f(theta + a C + sqrt(2 C) sigma x_m)`` with the ``n``-point
+    Gauss-Hermite nodes ``x_m`` and weights ``w_m`` (normalised to sum 1); for 3 points
+    ``x = 0, +-sqrt(3/2)`` and ``w = 2/3, 1/6, 1/6``. With ``sigma = 0`` one point suffices.
+    """
+    if volatility == 0.0:
+        x, w = np.zeros(1), np.ones(1)
+    else:
+        x, w = np.polynomial.hermite.hermgauss(n)
+        w = w / np.sqrt(np.pi)
+    shift = (drift * tack_time + np.sqrt(2.0 * tack_time) * volatility * x) / dtheta
+    whole = np.floor(shift)
+    return whole.astype(np.int64), shift - whole, w.astype(float)
+
+
+def _controls(problem: PlannerProblem, polar: Polar | None) -> ControlSet:
+    ps = problem.polar
+    if polar is None:
+        polar = load_polar(ps.source, ps.speed_unit, ps.tws_unit)
+    return ControlSet.from_polar(polar, ps.wind_speed, problem.grid.controls, ps.max_speed)
+
+
+def solve(problem: PlannerProblem, polar: Polar | None = None, *,
+          progress: Callable[[int, float], None] | None = None) -> PlanResult:
+    """Compute the value function and the feedback policy of a planner problem.
+
+    Parameters
+    ----------
+    problem
+        Validated settings (:class:`~sailnav.planner.problem.PlannerProblem`).
+    polar
+        The boat's polar (speeds in m/s), e.g. the yacht model's own; overrides
+        ``problem.polar.source`` (``wind_speed`` and ``max_speed`` still apply).
+    progress
+        Called after every sweep with ``(sweep, largest change)``.
+
+    Returns
+    -------
+    PlanResult
+        Value, policy, grid, controls, settings and solver statistics.
+
+    Raises
+    ------
+    ConfigError
+        For a bad polar; the settings themselves were validated when ``problem`` was built.
+    """
+    if not isinstance(problem, PlannerProblem):
+        raise ConfigError(f"solve() needs a PlannerProblem, got {type(problem).__name__}")
+    controls = _controls(problem, polar)
+    grid = Grid.from_spacing(problem.target_radius, problem.r_max, problem.grid.dr,
+                             problem.grid.dtheta)
+    sv = problem.solver
+    a, sigma, C = float(problem.drift), float(problem.volatility), float(problem.tack_time)
+    gh_k, gh_f, gh_w = gauss_hermite_shifts(sv.gauss_hermite, a, sigma, C, grid.dtheta)
+
+    configure_threading()
+    n_threads = resolve_threads(sv.threads)
+    V = np.full(grid.shape, kernels.BIG)
+    V[0] = 0.0
+    ctrl = np.full(grid.shape, -1, dtype=np.int16)
+    switch = np.zeros(grid.shape, dtype=np.int8)
+    bufs = [np.zeros((2, grid.n_theta)) for _ in range(4)]
+    cos_u, sin_u = np.cos(controls.angle), np.sin(controls.angle)
+    args = (grid.r_min, grid.dr, cos_u, sin_u, controls.speed, a, sigma, C, gh_k, gh_f, gh_w)
+
+    changes: list[float] = []
+    previous = numba.get_num_threads()
+    numba.set_num_threads(n_threads)
+    t0 = time.perf_counter()
+    try:
+        for sweep in range(1, sv.max_sweeps + 1):
+            if sv.step == "rowwise":
+                change = kernels.sweep_rowwise(V, ctrl, switch, *args, *bufs,
+                                               int(sv.switch_iterations))
+            else:
+                change = kernels.sweep_standard(V, ctrl, switch, *args)
+            changes.append(float(change))
+            if progress is not None:
+                progress(sweep, float(change))
+            if change < sv.tol:
+                break
+    finally:
+        wall = time.perf_counter() - t0
+        numba.set_num_threads(previous)
+    V[V >= kernels.BIG / 2] = np.inf
+    stats = SolveStats(sweeps=len(changes), converged=changes[-1] < sv.tol,
+                       changes=tuple(changes), wall_time=wall, threads=n_threads,
+                       threading_layer=threading_layer())
+    return PlanResult(problem=problem, grid=grid, controls=controls, value=V, control=ctrl,
+                      switch=switch.astype(bool), stats=stats)
+
+
+def compile_kernels() -> None:
+    """Compile (or load from the on-disk cache) every planner kernel on a tiny problem."""
+    from sailnav.planner.montecarlo import simulate
+    from sailnav.planner.reference import compile_reference_kernels
+
+    for step in ("rowwise", "standard"):
+        p = PlannerProblem.reference(g=1, volatility=0.1, step=step).with_changes(r_max=0.3)
+        plan = solve(p)
+    simulate(plan, (0.25, 0.0, 1), n_paths=2, rng=np.random.default_rng(0), dt=0.05)
+    plan.value_at(0.2, 0.0, 1)
+    compile_reference_kernels(plan)

@@ -1,0 +1,118 @@
+"""The controller interface shared by the NMPC and the guidance baselines.
+
+A controller maps the measured state, the time and a reference to an input::
+
+    u, info = controller.step(x, t, reference, wind)
+
+``reference`` is a :class:`ReferenceWindow` (or anything with ``sample(times)``) giving the
+desired position, heading and speed at future times; ``wind`` is the measured true wind
+``[V_tw, alpha_tw]``. ``info`` is a :class:`StepInfo`. A controller never raises inside a
+closed loop: a failed solve is reported in ``info`` and a fallback input is returned.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = ["REFERENCE_FIELDS", "Controller", "ReferenceWindow", "StepInfo"]
+
+REFERENCE_FIELDS = ("x", "y", "psi", "speed")
+"""Columns of a reference sample: NED position (m), heading (rad), speed (m/s)."""
+
+
+@dataclass(frozen=True)
+class ReferenceWindow:
+    """A reference trajectory sampled on a time grid, linearly interpolated in between.
+
+    Parameters
+    ----------
+    t
+        Strictly increasing times (s).
+    values
+        Shape (len(t), 4): ``x, y, psi, speed`` (see :data:`REFERENCE_FIELDS`). Headings are
+        unwrapped along time before interpolation.
+    """
+
+    t: np.ndarray
+    values: np.ndarray
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float)
+        v = np.array(self.values, dtype=float).reshape(len(t), len(REFERENCE_FIELDS))
+        v[:, 2] = np.unwrap(v[:, 2])
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "values", v)
+
+    def sample(self, times: np.ndarray) -> np.ndarray:
+        """Reference at ``times`` (held constant beyond the ends), shape (len(times), 4)."""
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        return np.column_stack([np.interp(times, self.t, self.values[:, j])
+                                for j in range(self.values.shape[1])])
+
+    @classmethod
+    def straight_line(cls, start: np.ndarray, heading: float, speed: float,
+                      t_end: float, dt: float = 0.2) -> ReferenceWindow:
+        """A constant-heading, constant-speed line from ``start = (x, y)``."""
+        t = np.arange(0.0, t_end + dt / 2, dt)
+        x = start[0] + speed * t * np.cos(heading)
+        y = start[1] + speed * t * np.sin(heading)
+        return cls(t, np.column_stack([x, y, np.full_like(t, heading), np.full_like(t, speed)]))
+
+
+@dataclass
+class StepInfo:
+    """What one controller step did.
+
+    Attributes
+    ----------
+    status
+        ``"ok"``, ``"failed"`` (fallback applied) or a solver-specific status string.
+    success
+        Whether the solver reported success.
+    iterations
+        Solver iterations (0 for non-iterative controllers).
+    solve_time
+        Wall time of the solve (s).
+    cost
+        Optimal cost (NaN when not applicable).
+    max_slack
+        Largest slack of the soft constraints (0 when none).
+    fallback
+        Whether the returned input came from the fallback rule.
+    margins
+        Constraint margins along the prediction, shape (N, n_margins), if computed.
+    predicted
+        Predicted states, shape (N + 1, 8), if any.
+    extra
+        Solver-specific details.
+    """
+
+    status: str = "ok"
+    success: bool = True
+    iterations: int = 0
+    solve_time: float = 0.0
+    cost: float = float("nan")
+    max_slack: float = 0.0
+    fallback: bool = False
+    margins: np.ndarray | None = None
+    predicted: np.ndarray | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """Anything with ``step(x, t, reference, wind) -> (u, StepInfo)`` and ``reset()``."""
+
+    dt: float
+
+    def step(self, x: np.ndarray, t: float, reference: ReferenceWindow,
+             wind: np.ndarray) -> tuple[np.ndarray, StepInfo]:
+        """Input for state ``x`` at time ``t``."""
+        ...
+
+    def reset(self) -> None:
+        """Forget warm starts and counters (a new run)."""
+        ...

@@ -1,0 +1,35 @@
+"""The controllability constraints of the NMPC, from the analysis' margins.
+
+Maps :class:`~sailnav.control.settings.ConstraintSettings` onto
+:class:`sailnav.analysis.margins.Margins` built on the NMPC's prediction model, so the
+constraints are the same expressions the analysis derives and the monitor evaluates.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from sailnav.analysis.margins import Margins, MarginSettings
+from sailnav.control.settings import ConstraintSettings
+from sailnav.model.yacht import YachtModel
+
+__all__ = ["controllability_margins", "enabled_families"]
+
+_FORM = {"sign_locked": "signed", "squared": "squared", "abs": "abs"}
+
+
+def enabled_families(c: ConstraintSettings) -> tuple[str, ...]:
+    """The families switched on, in the analysis' order."""
+    return tuple(f for f in ("sway", "yaw_rate", "roll", "surge") if getattr(c, f))
+
+
+def controllability_margins(model: YachtModel, c: ConstraintSettings) -> ca.Function:
+    """``g(x, u, w, sign) -> margins`` (normalised, >= 0 wanted) of the enabled families.
+
+    Each row is divided by its family's scale (``eps_v``, ``eps_r``, 1 m/s, the surge-force
+    scale) so that one slack penalty weighs the families alike.
+    """
+    form = _FORM[c.form]
+    ms = MarginSettings(eps_v=c.eps_v, eps_r=c.eps_r, sway_form=form, yaw_form=form)
+    margins = Margins(model, ms)
+    return margins.all_function(enabled_families(c), normalized=True, sign_input=True)

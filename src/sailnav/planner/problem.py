@@ -71,6 +71,14 @@ class SolverSettings(_Strict):
 
     step: Literal["rowwise", "standard"] = Field("rowwise", description="semi-Lagrangian "
                                                  "step: row-wise (nearly causal) or standard")
+    foot: Literal["exact", "linear"] = Field("exact", description="row-wise foot point: "
+                                             "on the exact straight line of the move, or "
+                                             "from the linearised step of the reference "
+                                             "scheme")
+    sweep_order: Literal["alternate", "forward"] = Field("alternate", description="row "
+                                                         "order of the sweeps: alternately "
+                                                         "outward and inward, or always "
+                                                         "outward from the target")
     switch_iterations: int = Field(50, ge=1, le=1000, description="fixed-point iterations of "
                                    "the switch coupling within a row (row-wise step); 1 is "
                                    "the plain node-by-node Gauss-Seidel order")

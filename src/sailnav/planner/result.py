@@ -44,6 +44,9 @@ class SolveStats:
         Whether the last sweep changed no value by more than the tolerance.
     changes
         Largest change of each sweep.
+    row_updates
+        Rows computed, in units of full sweeps (rows whose inputs changed by less than the
+        tolerance since they were last computed are skipped).
     wall_time
         Wall time of the sweeps (s), without building the problem.
     threads
@@ -55,6 +58,7 @@ class SolveStats:
     sweeps: int
     converged: bool
     changes: tuple[float, ...]
+    row_updates: float
     wall_time: float
     threads: int
     threading_layer: str

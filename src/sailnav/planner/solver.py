@@ -89,21 +89,28 @@ def solve(problem: PlannerProblem, polar: Polar | None = None, *,
     V[0] = 0.0
     ctrl = np.full(grid.shape, -1, dtype=np.int16)
     switch = np.zeros(grid.shape, dtype=np.int8)
-    bufs = [np.zeros((2, grid.n_theta)) for _ in range(4)]
+    bufs = [np.zeros((2, grid.n_theta + k)) for k in (0, 0, 1, 1)]
     cos_u, sin_u = np.cos(controls.angle), np.sin(controls.angle)
     args = (grid.r_min, grid.dr, cos_u, sin_u, controls.speed, a, sigma, C, gh_k, gh_f, gh_w)
 
+    dirty = np.full(grid.n_r, kernels.BIG)
+    dirty[0] = 0.0
     changes: list[float] = []
+    row_updates = 0
     previous = numba.get_num_threads()
     numba.set_num_threads(n_threads)
     t0 = time.perf_counter()
     try:
         for sweep in range(1, sv.max_sweeps + 1):
+            forward = sv.sweep_order == "forward" or sweep % 2 == 1
             if sv.step == "rowwise":
-                change = kernels.sweep_rowwise(V, ctrl, switch, *args, *bufs,
-                                               int(sv.switch_iterations))
+                change, rows = kernels.sweep_rowwise(V, ctrl, switch, *args, *bufs,
+                                                     int(sv.switch_iterations), forward,
+                                                     sv.foot == "exact", dirty, sv.tol)
             else:
-                change = kernels.sweep_standard(V, ctrl, switch, *args)
+                change, rows = kernels.sweep_standard(V, ctrl, switch, *args, forward, dirty,
+                                                      sv.tol)
+            row_updates += rows
             changes.append(float(change))
             if progress is not None:
                 progress(sweep, float(change))
@@ -114,7 +121,8 @@ def solve(problem: PlannerProblem, polar: Polar | None = None, *,
         numba.set_num_threads(previous)
     V[V >= kernels.BIG / 2] = np.inf
     stats = SolveStats(sweeps=len(changes), converged=changes[-1] < sv.tol,
-                       changes=tuple(changes), wall_time=wall, threads=n_threads,
+                       changes=tuple(changes), row_updates=row_updates / (grid.n_r - 1),
+                       wall_time=wall, threads=n_threads,
                        threading_layer=threading_layer())
     return PlanResult(problem=problem, grid=grid, controls=controls, value=V, control=ctrl,
                       switch=switch.astype(bool), stats=stats)

@@ -114,7 +114,9 @@ def plot_switch(plan: PlanResult, tack: int = 1, ax: Axes | None = None, paths: 
     x, y = _mesh(plan)
     s = _periodic(plan.switch[:, tack - 1, :].astype(float))
     s[0] = np.nan
-    ax.pcolormesh(x, y, s, shading="nearest", cmap="Greys", vmin=0.0, vmax=1.5)
+    ax.contourf(x, y, s, levels=[0.5, 1.5], colors=["0.3"])
+    ax.set_xlim(-plan.grid.r_max, plan.grid.r_max)
+    ax.set_ylim(-plan.grid.r_max, plan.grid.r_max)
     _draw_paths(ax, paths, tack)
     _frame(ax, plan, f"switch set, tack {tack}")
     return ax

@@ -1,0 +1,220 @@
+"""Scenarios as data: the TOML schema of a closed-loop case, validated on load.
+
+A scenario names the boat, the start and the goal, the wind and the waves, the planner, the
+controller, the simulation settings and the seeds. Unknown keys, missing keys and values out
+of range are reported with the file, the dotted key and the allowed values. See
+``scenarios/*.toml`` for the shipped cases and ``docs/scenarios.md`` for the schema.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from sailnav.control.settings import NMPCSettings
+from sailnav.errors import ConfigError, load_toml, validate_mapping
+from sailnav.wind.spec import WaveSpec, WindSpec
+
+__all__ = [
+    "CONTROLLER_KINDS",
+    "ControllerSpec",
+    "GoalSpec",
+    "LOSSettings",
+    "MeasurementSpec",
+    "PaperFigures",
+    "PlannerSpec",
+    "Scenario",
+    "SimSpec",
+    "StartSpec",
+    "load_scenario",
+]
+
+CONTROLLER_KINDS = ("baseline", "aware", "los")
+"""``baseline``: the paper's NMPC (eq 2); ``aware``: the controllability-aware NMPC (eq 20);
+``los``: line-of-sight guidance (Jaulin & Le Bars)."""
+
+Real = Annotated[float, Field(allow_inf_nan=False)]
+Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class StartSpec(_Strict):
+    """Initial state: NED position (m), heading (deg clockwise from North), surge (m/s)."""
+
+    x: Real = 0.0
+    y: Real = 0.0
+    heading_deg: Real
+    speed: Annotated[float, Field(ge=0, le=15)] = 2.0
+
+
+class GoalSpec(_Strict):
+    """Goal: NED position (m) and the arrival radius (m, also the planner's target)."""
+
+    x: Real
+    y: Real
+    radius: Annotated[float, Field(gt=0, le=100)] = 3.0
+
+
+class PlannerSpec(_Strict):
+    """The planner in physical units (see ``docs/planner.md``).
+
+    ``drift`` and ``volatility`` default to the scenario wind's (``"wind"``) when it is a
+    stochastic-direction (``kind = "sde"``) wind, and to 0 otherwise.
+    """
+
+    mode: Literal["rollout", "online"] = "rollout"
+    r_max: Pos = 160.0
+    tack_time: Pos = 6.0
+    drift: Literal["wind"] | Real = "wind"
+    volatility: Literal["wind"] | NonNeg = "wind"
+    dr: Pos = 0.5
+    dtheta_deg: Annotated[float, Field(gt=0, le=22.5)] = 0.72
+    controls: Literal["table"] | Annotated[int, Field(ge=3, le=721)] = 72
+    polar: str = "model"
+    rule: Literal["nearest", "majority"] = "majority"
+    switch_motion: Literal["hold", "coast"] = "coast"
+
+
+class LOSSettings(_Strict):
+    """Line-of-sight guidance (Jaulin & Le Bars 2012) parameters.
+
+    ``corridor`` r (m), ``gamma_inf`` (deg), close-hauled angle ``zeta`` (deg), rudder gain
+    ``delta_r_max`` (deg) and the sail law's ``beta`` (deg).
+    """
+
+    corridor: Pos = 8.0
+    gamma_inf_deg: Annotated[float, Field(gt=0, lt=90)] = 45.0
+    zeta_deg: Annotated[float, Field(gt=0, lt=90)] = 55.0
+    delta_r_max_deg: Annotated[float, Field(gt=0, le=90)] = 45.0
+    beta_deg: Annotated[float, Field(gt=0, lt=90)] = 45.0
+
+
+class ControllerSpec(_Strict):
+    """Which controller, and its settings."""
+
+    kind: Literal["baseline", "aware", "los"] = "aware"
+    nmpc: NMPCSettings = NMPCSettings()
+    los: LOSSettings = LOSSettings()
+
+    def nmpc_settings(self) -> NMPCSettings:
+        """The NMPC settings for this kind (constraints on for ``aware``, off otherwise)."""
+        from sailnav.control.settings import ConstraintSettings
+
+        if self.kind == "aware":
+            c = self.nmpc.constraints or ConstraintSettings()
+            return self.nmpc.model_copy(update={"constraints": c})
+        return self.nmpc.model_copy(update={"constraints": None})
+
+
+class SimSpec(_Strict):
+    """Plant simulation: internal RK4 step, control interval, limits."""
+
+    dt: Annotated[float, Field(gt=0, le=0.2)] = 0.05
+    dt_control: Annotated[float, Field(gt=0, le=2.0)] = 0.2
+    max_heel_deg: Annotated[float, Field(gt=0, le=90)] = 60.0
+    stop_at_goal: bool = False
+
+
+class MeasurementSpec(_Strict):
+    """The wind the controller measures: the true wind at the boat plus optional noise."""
+
+    wind_speed_noise: NonNeg = 0.0
+    wind_direction_noise_deg: NonNeg = 0.0
+
+
+class PaperFigures(_Strict):
+    """The paper's published figures for this case (for the reproduce table)."""
+
+    rmse: NonNeg | None = None
+    final_distance: NonNeg | None = None
+    final_point: tuple[Real, Real] | None = None
+    note: str = ""
+
+
+class Scenario(_Strict):
+    """One closed-loop case. A run is a pure function of (scenario, seed)."""
+
+    name: str
+    description: str = ""
+    boat: str = "xiao_jouffroy_12m"
+    duration: Annotated[float, Field(gt=0, le=3600)]
+    seed: Annotated[int, Field(ge=0)] = 0
+    seeds: Annotated[int, Field(ge=1, le=100000)] = 10
+    start: StartSpec
+    goal: GoalSpec
+    wind: WindSpec
+    waves: WaveSpec | None = None
+    planner: PlannerSpec = PlannerSpec()
+    controller: ControllerSpec = ControllerSpec()
+    sim: SimSpec = SimSpec()
+    measurement: MeasurementSpec = MeasurementSpec()
+    paper: PaperFigures = PaperFigures()
+    source: str = Field(default="<memory>", exclude=True)
+
+    @model_validator(mode="after")
+    def _check(self) -> Scenario:
+        dist = math.hypot(self.goal.x - self.start.x, self.goal.y - self.start.y)
+        if dist <= self.goal.radius:
+            raise ValueError(f"the start is inside the goal radius ({dist:.2f} m <= "
+                             f"{self.goal.radius} m)")
+        if dist >= self.planner.r_max:
+            raise ValueError(f"planner.r_max ({self.planner.r_max} m) must exceed the distance "
+                             f"from start to goal ({dist:.1f} m)")
+        if self.planner.dr > self.goal.radius / 2:
+            raise ValueError(f"planner.dr ({self.planner.dr} m) must be at most goal.radius / 2 "
+                             f"({self.goal.radius / 2} m) to resolve the target")
+        ratio = self.sim.dt_control / self.sim.dt
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError(f"sim.dt_control ({self.sim.dt_control}) must be a whole multiple "
+                             f"of sim.dt ({self.sim.dt})")
+        if self.controller.kind != "los" and abs(self.controller.nmpc.dt
+                                                 - self.sim.dt_control) > 1e-12:
+            raise ValueError(f"controller.nmpc.dt ({self.controller.nmpc.dt}) must equal "
+                             f"sim.dt_control ({self.sim.dt_control})")
+        return self
+
+    # ---------------------------------------------------------------- helpers
+    def with_changes(self, **changes: Any) -> Scenario:
+        """A validated copy with (nested) fields replaced, e.g. ``controller={"kind": "los"}``."""
+        data = self.model_dump(exclude_none=True)
+        for key, val in changes.items():
+            if isinstance(val, dict) and isinstance(data.get(key), dict):
+                data[key] = _merge(data[key], val)
+            else:
+                data[key] = val
+        out = validate_mapping(Scenario, data, f"{self.source} (modified)")
+        return out.model_copy(update={"source": self.source})
+
+    def resolved(self) -> dict[str, Any]:
+        """The scenario with every default filled in (stored next to results)."""
+        return self.model_dump(mode="json", exclude_none=True)
+
+
+def _merge(a: dict, b: dict) -> dict:
+    out = dict(a)
+    for k, v in b.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load and validate a scenario file.
+
+    Raises
+    ------
+    sailnav.errors.ConfigError
+        Naming the file, the key and the allowed values.
+    """
+    path = Path(path)
+    data = load_toml(path)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: not a TOML table", source=str(path))
+    sc = validate_mapping(Scenario, data, str(path))
+    return sc.model_copy(update={"source": str(path)})

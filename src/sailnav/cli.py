@@ -1,6 +1,9 @@
 """The ``sailnav`` command line: one subcommand per job.
 
-``sailnav demo``      the main job (see README)
+``sailnav demo``      the main job: the comparison case, baseline vs controllability-aware
+``sailnav run``       one scenario (TOML) for one seed: files, figures and a summary
+``sailnav reproduce`` the paper's nine cases, our figures next to the paper's
+``sailnav study``     a Monte Carlo study over scenarios x controllers x seeds
 ``sailnav simulate``  the yacht under a fixed steering law, figure + CSV + NetCDF
 ``sailnav polar``     the model's steady-state speed polar, as a ``.pol`` file and a figure
 ``sailnav plan``      the stochastic planner (see ``sailnav plan --help``)
@@ -25,6 +28,7 @@ __all__ = ["main"]
 _DELEGATED = {
     "plan": ("sailnav.planner.cli", "plan_main", "solve the stochastic planner"),
     "analyze": ("sailnav.analysis.cli", "analyze_main", "controllability analysis report"),
+    "study": ("sailnav.study.cli", "study_main", "Monte Carlo study (see sailnav study -h)"),
 }
 
 
@@ -91,15 +95,25 @@ def _polar(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    """Until the closed-loop case lands: the authors' demo manoeuvre and the model's polar."""
-    out = Path(args.out)
-    sim = argparse.Namespace(boat=None, wind_speed=4.0, wind_from=0.0, heading=-90.0,
-                             start_heading=90.0, start_speed=3.0, sheet=30.0, duration=40.0,
-                             dt=0.05, dt_control=0.2, out=str(out))
-    print("== the 12 m yacht tacking from heading 90 to -90 deg in 4 m/s wind from the North")
-    _simulate(sim)
-    print("== the model's own polar at 4 m/s")
-    return _polar(argparse.Namespace(boat=None, tws=[4.0], out=str(out)))
+    from sailnav.study.commands import demo
+
+    demo(args.out, progress=not args.quiet)
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from sailnav.study.commands import run_one
+
+    run_one(args.scenario, args.seed, args.out, args.controller, progress=not args.quiet,
+            jit=False if args.no_jit else None)
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from sailnav.study.commands import reproduce
+
+    print(reproduce(args.out, args.seeds, jit=False if args.no_jit else None))
+    return 0
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -107,9 +121,27 @@ def _parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
 
-    d = sub.add_parser("demo", help="the main job: run the demonstration case")
+    d = sub.add_parser("demo", help="the main job: the comparison case, both controllers")
     d.add_argument("--out", default="out/demo", help="output folder")
+    d.add_argument("--quiet", action="store_true", help="no progress bars")
     d.set_defaults(func=_demo)
+
+    r = sub.add_parser("run", help="run one scenario for one seed")
+    r.add_argument("scenario", help="scenario TOML file, or the name of a shipped scenario")
+    r.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's)")
+    r.add_argument("--out", default="out/run", help="output folder")
+    r.add_argument("--controller", choices=["baseline", "aware", "los"], default=None,
+                   help="override the scenario's controller")
+    r.add_argument("--no-jit", action="store_true", help="do not compile the NMPC")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=_run)
+
+    rp = sub.add_parser("reproduce", help="the paper's nine cases with the paper's figures")
+    rp.add_argument("--out", default="out/reproduce", help="output folder")
+    rp.add_argument("--seeds", type=int, default=10,
+                    help="seeds for the spread of each figure (1: only the stated seed)")
+    rp.add_argument("--no-jit", action="store_true", help="do not compile the NMPC")
+    rp.set_defaults(func=_reproduce)
 
     s = sub.add_parser("simulate", help="simulate the yacht under a heading-hold law")
     s.add_argument("--boat", default=None, help="boat TOML file (default: the 12 m yacht)")

@@ -1,0 +1,196 @@
+"""The ``run``, ``reproduce`` and ``demo`` commands: scenarios in, files and tables out."""
+
+from __future__ import annotations
+
+import math
+import time
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from sailnav.io import atomic_write_text
+from sailnav.study.closedloop import run
+from sailnav.study.result import LOW_CONTROLLABILITY_DEG, RunResult
+from sailnav.study.scenario import Scenario, load_scenario
+
+__all__ = ["PAPER_CASES", "demo", "reproduce", "run_one", "scenario_path", "spread_seeds"]
+
+PAPER_CASES = (
+    "side_wind_deterministic", "side_wind_deterministic_waves", "side_wind_stochastic",
+    "side_wind_stochastic_waves", "tacking_deterministic", "tacking_deterministic_waves",
+    "tacking_stochastic", "tacking_stochastic_waves", "comparison",
+)
+"""The paper's nine cases, as shipped under ``scenarios/``."""
+
+
+def scenario_path(name: str) -> Path:
+    """Path of a shipped scenario (``scenarios/<name>.toml``) or of a given file."""
+    p = Path(name)
+    if p.suffix == ".toml" and p.exists():
+        return p
+    root = Path(__file__).resolve().parents[3] / "scenarios"
+    cand = root / f"{name}.toml"
+    if cand.exists():
+        return cand
+    res = resources.files("sailnav") / "scenarios" / f"{name}.toml"
+    if res.is_file():
+        return Path(str(res))
+    return p
+
+
+def spread_seeds(scenario: Scenario, n: int) -> list[int]:
+    """``n`` run seeds derived from the scenario's seed (``SeedSequence(seed).spawn``)."""
+    kids = np.random.SeedSequence(scenario.seed).spawn(n)
+    return [int(k.generate_state(1)[0]) for k in kids]
+
+
+def _progress_bar(total: int, desc: str):  # noqa: ANN202
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=desc, unit="step", leave=False, dynamic_ncols=True)
+
+    def cb(k: int, n: int) -> None:
+        bar.update(k - bar.n)
+        if k >= n:
+            bar.close()
+
+    return cb, bar
+
+
+def run_one(path: str | Path, seed: int | None = None, out: str | Path = "out/run",
+            controller: str | None = None, progress: bool = True,
+            jit: bool | None = None) -> RunResult:
+    """``sailnav run``: one run with a progress bar, a summary and the files."""
+    sc = load_scenario(scenario_path(str(path)))
+    changes: dict = {}
+    if controller is not None:
+        changes["controller"] = {"kind": controller}
+    if jit is not None:
+        changes.setdefault("controller", {})["nmpc"] = {"jit": jit}
+    if changes:
+        sc = sc.with_changes(**changes)
+    n = int(round(sc.duration / sc.sim.dt_control))
+    cb, bar = _progress_bar(n, sc.name) if progress else (None, None)
+    try:
+        res = run(sc, seed, progress=cb)
+    finally:
+        if bar is not None:
+            bar.close()
+    files = res.save(out)
+    res.plot(out)
+    print(res.summary())
+    print("wrote " + ", ".join(str(p) for p in files.values()) + " and figures")
+    return res
+
+
+def _fmt(v: float, nd: int = 3) -> str:
+    return "n/a" if v is None or not math.isfinite(v) else f"{v:.{nd}f}"
+
+
+def reproduce(out: str | Path = "out/reproduce", n_seeds: int = 1, progress: bool = True,
+              jit: bool | None = None) -> str:
+    """``sailnav reproduce``: the nine cases, our figure next to the paper's.
+
+    For each tracking case the path RMSE of the scenario's seed is reported; with
+    ``n_seeds > 1`` also its mean, standard deviation and range over that many derived
+    seeds. The comparison case runs both controllers.
+
+    Returns
+    -------
+    str
+        The Markdown table (also written to ``<out>/reproduce.md``).
+    """
+    out = Path(out)
+    rows = ["| case | paper | ours (stated seed) | spread over seeds | final distance (m) "
+            "| status |", "|---|---|---|---|---|---|"]
+    comparison: dict[str, list[RunResult]] = {}
+    for name in PAPER_CASES:
+        sc = load_scenario(scenario_path(name))
+        if jit is not None:
+            sc = sc.with_changes(controller={"nmpc": {"jit": jit}})
+        kinds = ("baseline", "aware") if name == "comparison" else (sc.controller.kind,)
+        for kind in kinds:
+            s = sc.with_changes(controller={"kind": kind}) if kind != sc.controller.kind else sc
+            t0 = time.perf_counter()
+            main = run(s)
+            main.save(out / "runs", f"{name}_{kind}_seed{main.seed}")
+            main.plot(out / "figures", f"{name}_{kind}")
+            seeds = spread_seeds(s, n_seeds) if n_seeds > 1 else []
+            extra = [run(s, sd) for sd in seeds]
+            if name == "comparison":
+                comparison[kind] = [main, *extra]
+            key = "final_distance" if name == "comparison" else "rmse_path"
+            vals = np.array([r.metrics[key] for r in extra])
+            spread = (f"{vals.mean():.3f} +- {vals.std(ddof=1):.3f} "
+                      f"[{vals.min():.3f}, {vals.max():.3f}] (n={len(vals)})"
+                      if len(vals) > 1 else "-")
+            paper = s.paper.final_distance if name == "comparison" and kind == "aware" \
+                else (24.59 if name == "comparison" else s.paper.rmse)
+            label = f"{name} ({kind})"
+            what = "final distance" if name == "comparison" else "path RMSE"
+            rows.append(f"| {label} | {what} {_fmt(paper, 3)} m | {_fmt(main.metrics[key])} m "
+                        f"| {spread} | {_fmt(main.metrics['final_distance'], 2)} "
+                        f"| {main.status} |")
+            if progress:
+                print(f"{label}: {main.summary()} ({time.perf_counter() - t0:.1f} s)",
+                      flush=True)
+    md = "\n".join([
+        "# The paper's cases, reproduced",
+        "",
+        "Path RMSE: RMS distance from the realised position to the nearest point of the "
+        "reference path (the plan rolled out in the realised wind). Comparison case: "
+        "distance to the goal at the end of the 45 s.",
+        "",
+        *rows,
+        "",
+    ])
+    if comparison:
+        from sailnav.viz.run_plots import plot_comparison
+
+        b, a = comparison["baseline"][0], comparison["aware"][0]
+        plot_comparison([b, a], ["baseline (constraints off)", "aware (constraints on)"],
+                        out / "figures" / "comparison")
+        md += (f"\nComparison, stated seed: time with |apparent wind angle| < "
+               f"{LOW_CONTROLLABILITY_DEG:.0f} deg: baseline "
+               f"{b.metrics['time_low_controllability']:.1f} s, aware "
+               f"{a.metrics['time_low_controllability']:.1f} s.\n")
+    atomic_write_text(out / "reproduce.md", md)
+    return md
+
+
+def demo(out: str | Path = "out/demo", progress: bool = True) -> dict[str, RunResult]:
+    """``sailnav demo``: the comparison case, baseline vs controllability-aware."""
+    out = Path(out)
+    sc = load_scenario(scenario_path("comparison"))
+    results = {}
+    for kind, label in (("baseline", "constraints off"), ("aware", "constraints on")):
+        s = sc.with_changes(controller={"kind": kind})
+        n = int(round(s.duration / s.sim.dt_control))
+        cb, bar = _progress_bar(n, f"{kind}") if progress else (None, None)
+        t0 = time.perf_counter()
+        try:
+            res = run(s, progress=cb)
+        finally:
+            if bar is not None:
+                bar.close()
+        res.save(out, f"comparison_{kind}")
+        res.plot(out, f"comparison_{kind}")
+        results[kind] = res
+        m = res.metrics
+        print(f"{kind:8s} ({label}): final point ({m['final_x']:.2f}, {m['final_y']:.2f}) m, "
+              f"final distance to the goal {m['final_distance']:.2f} m, "
+              f"{m['time_low_controllability']:.1f} s with |apparent wind angle| < "
+              f"{LOW_CONTROLLABILITY_DEG:.0f} deg, solve ms median {m['solve_ms_median']:.1f}, "
+              f"{m['fallbacks']} fallbacks ({time.perf_counter() - t0:.1f} s)", flush=True)
+    from sailnav.viz.run_plots import plot_comparison
+
+    plot_comparison([results["baseline"], results["aware"]],
+                    ["baseline (constraints off)", "aware (constraints on)"],
+                    out / "comparison")
+    b, a = results["baseline"].metrics, results["aware"].metrics
+    ratio = b["final_distance"] / max(a["final_distance"], 1e-9)
+    print(f"paper: aware 2.07 m vs baseline 24.59 m from the goal. Here: aware "
+          f"{a['final_distance']:.2f} m vs baseline {b['final_distance']:.2f} m "
+          f"(ratio {ratio:.1f}); figures in {out}/")
+    return results

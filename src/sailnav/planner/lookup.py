@@ -33,6 +33,19 @@ def rule_code(rule: str) -> int:
                           f"{list(RULES)}", key="rule") from None
 
 
+@njit(cache=True, inline="always")
+def _angle_cell(theta, n_t):
+    """Cell ``j0`` (with ``j0 + 1`` wrapped to ``j1``) and fraction of an angle on the circle."""
+    p = theta * (n_t / (2.0 * np.pi))
+    p -= n_t * np.floor(p / n_t)
+    j0 = int(p)
+    if j0 >= n_t:
+        j0 = 0
+        p = 0.0
+    j1 = j0 + 1 if j0 + 1 < n_t else 0
+    return j0, j1, p - j0
+
+
 @njit(cache=True)
 def value_at(V, r_min, dr, r, theta, q):
     """Bilinear value at ``(r, theta)`` for tack index ``q`` (0 or 1)."""
@@ -46,11 +59,7 @@ def value_at(V, r_min, dr, r, theta, q):
     if i0 >= n_r - 1:
         i0 = n_r - 2
         fr = 1.0
-    p = theta * n_t / (2.0 * np.pi)
-    fl = np.floor(p)
-    ft = p - fl
-    j0 = int(fl) % n_t
-    j1 = (j0 + 1) % n_t
+    j0, j1, ft = _angle_cell(theta, n_t)
     v0 = V[i0, q, j0] + ft * (V[i0, q, j1] - V[i0, q, j0])
     v1 = V[i0 + 1, q, j0] + ft * (V[i0 + 1, q, j1] - V[i0 + 1, q, j0])
     return v0 + fr * (v1 - v0)
@@ -85,14 +94,11 @@ def policy_at(ctrl, switch, r_min, dr, r, theta, q, rule):
         pr = 1.0
     elif pr > n_r - 1:
         pr = n_r - 1.0
-    p = theta * n_t / (2.0 * np.pi)
     i0 = int(pr)
     i1 = i0 + 1 if i0 < n_r - 1 else i0
-    fl = np.floor(p)
-    j0 = int(fl) % n_t
-    j1 = (j0 + 1) % n_t
+    j0, j1, ft = _angle_cell(theta, n_t)
     inear = i0 if pr - i0 < 0.5 else i1
-    jnear = j0 if p - fl < 0.5 else j1
+    jnear = j0 if ft < 0.5 else j1
     k = ctrl[inear, q, jnear]
     near = switch[inear, q, jnear] != 0
     if rule == 0:

@@ -138,4 +138,5 @@ def compile_kernels() -> None:
         plan = solve(p)
     simulate(plan, (0.25, 0.0, 1), n_paths=2, rng=np.random.default_rng(0), dt=0.05)
     plan.value_at(0.2, 0.0, 1)
+    plan.policy_at(0.2, 0.0, 1)
     compile_reference_kernels(plan)

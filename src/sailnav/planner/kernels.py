@@ -90,20 +90,25 @@ def _row_min(row, n):
 
 
 @njit(cache=True, inline="always", fastmath=_FASTMATH)
+def _switch_value(V, i, o, j, C, gh_k, gh_f, gh_w):
+    """``C + sum_m w_m V(r_i, theta_j + shift_m, o)``: the switch operator into tack ``o``."""
+    n = V.shape[2]
+    e = 0.0
+    for m in range(gh_k.shape[0]):
+        j0 = (j + gh_k[m]) % n
+        j1 = j0 + 1
+        if j1 == n:
+            j1 = 0
+        e += gh_w[m] * (V[i, o, j0] + gh_f[m] * (V[i, o, j1] - V[i, o, j0]))
+    return C + e
+
+
+@njit(cache=True, inline="always", fastmath=_FASTMATH)
 def _switch_row(V, i, q, steer, switch, C, gh_k, gh_f, gh_w):
     """Update tack ``q`` of row ``i`` with the switch operator; returns True if a value moved."""
-    n = V.shape[2]
-    o = 1 - q
     moved = False
-    for j in range(n):
-        e = 0.0
-        for m in range(gh_k.shape[0]):
-            j0 = (j + gh_k[m]) % n
-            j1 = j0 + 1
-            if j1 == n:
-                j1 = 0
-            e += gh_w[m] * (V[i, o, j0] + gh_f[m] * (V[i, o, j1] - V[i, o, j0]))
-        sw = C + e
+    for j in range(V.shape[2]):
+        sw = _switch_value(V, i, 1 - q, j, C, gh_k, gh_f, gh_w)
         best = steer[q, j]
         flag = 0
         if sw < best:
@@ -376,7 +381,6 @@ def sweep_standard(V, ctrl, switch, r_min, dr, cos_u, sin_u, speed, a, sigma, C,
     step_r = 1.5 * dr
     step_t = 1.5 * dtheta
     change = 0.0
-    n_gh = gh_k.shape[0]
     n_rows = 0
     for ii in range(1, n_r):
         i = ii if forward else n_r - ii
@@ -428,14 +432,7 @@ def sweep_standard(V, ctrl, switch, r_min, dr, cos_u, sin_u, speed, a, sigma, C,
                     if cand < best:
                         best = cand
                         kb = k
-                e = 0.0
-                for m in range(n_gh):
-                    j0 = (j + gh_k[m]) % n_t
-                    j1 = j0 + 1
-                    if j1 == n_t:
-                        j1 = 0
-                    e += gh_w[m] * (V[i, o, j0] + gh_f[m] * (V[i, o, j1] - V[i, o, j0]))
-                sw = C + e
+                sw = _switch_value(V, i, o, j, C, gh_k, gh_f, gh_w)
                 flag = 0
                 if sw < best:
                     best = sw

@@ -16,6 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from sailnav.errors import ConfigError
+
 __all__ = ["RULES", "policy_at", "policy_many", "rule_code", "value_at", "value_many"]
 
 RULES = ("nearest", "majority", "all", "any")
@@ -24,8 +26,6 @@ RULES = ("nearest", "majority", "all", "any")
 
 def rule_code(rule: str) -> int:
     """Integer code of a lookup rule name (see :data:`RULES`)."""
-    from sailnav.errors import ConfigError
-
     try:
         return RULES.index(rule)
     except ValueError:

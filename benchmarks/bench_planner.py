@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from sailnav.planner import (
+    PUBLISHED_SCHEME,
     OnlinePlanner,
     PlannerProblem,
     compile_kernels,
@@ -100,7 +101,7 @@ def bench_reference(repeat: int) -> float:
     one, b1, m1 = timed(lambda: solve(p.with_changes(solver={"threads": 1})), repeat)
     report("  same, 1 thread (s), best / median", f"{b1:.3f} / {m1:.3f}",
            "(reference impl. 1.35)", None)
-    lit = {"foot": "linear", "sweep_order": "forward", "switch_iterations": 1}
+    lit = dict(PUBLISHED_SCHEME)
     gs = solve(p.with_changes(solver=lit))
     report("  published scheme (linearised step, node-wise GS): V(1.8, 0)",
            f"{float(gs.value_at(1.8, 0.0, 1)):.3f} (err {exact - gs.value_at(1.8, 0.0, 1):.3f})",

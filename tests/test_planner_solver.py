@@ -8,11 +8,8 @@ import numpy as np
 import pytest
 
 from sailnav.model.polar import Polar
-from sailnav.planner import PlannerProblem, solve
+from sailnav.planner import PUBLISHED_SCHEME, PlannerProblem, solve
 from sailnav.planner.solver import gauss_hermite_shifts
-
-LITERAL = {"foot": "linear", "sweep_order": "forward", "switch_iterations": 1}
-"""Settings of the authors' scheme as published (linearised step, forward node-wise sweeps)."""
 
 
 @pytest.fixture(scope="module")
@@ -102,7 +99,7 @@ def test_mirror_symmetry(sigma):
 
 
 def test_rowwise_sweep_count_does_not_grow_with_g_but_standard_does():
-    gauss_seidel = [solve(PlannerProblem.reference(g=g, volatility=0.1, **LITERAL))
+    gauss_seidel = [solve(PlannerProblem.reference(g=g, volatility=0.1, **PUBLISHED_SCHEME))
                     for g in (1, 2, 4)]
     counts = [p.stats.sweeps for p in gauss_seidel]
     assert all(3 <= c <= 7 for c in counts) and max(counts) - min(counts) <= 1, counts
@@ -134,7 +131,7 @@ def test_threads_do_not_change_the_result():
 _LOADED = """
 import subprocess, sys, os, numpy as np
 from sailnav.model.polar import Polar
-from sailnav.planner import PlannerProblem, solve
+from sailnav.planner import PUBLISHED_SCHEME, PlannerProblem, solve
 p = PlannerProblem.reference(g=2, volatility=0.1)
 idle = solve(p)
 busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])

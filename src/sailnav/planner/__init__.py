@@ -18,7 +18,13 @@ from sailnav.planner.controls import REFERENCE_POLAR, ControlSet, load_polar
 from sailnav.planner.grid import Grid
 from sailnav.planner.lookup import RULES
 from sailnav.planner.montecarlo import MonteCarloResult, simulate
-from sailnav.planner.problem import GridSettings, PlannerProblem, PolarSettings, SolverSettings
+from sailnav.planner.problem import (
+    PUBLISHED_SCHEME,
+    GridSettings,
+    PlannerProblem,
+    PolarSettings,
+    SolverSettings,
+)
 from sailnav.planner.reference import (
     OnlinePlanner,
     Reference,
@@ -32,6 +38,7 @@ from sailnav.planner.result import PlanResult, PolicyLookup, SolveStats
 from sailnav.planner.solver import compile_kernels, solve
 
 __all__ = [
+    "PUBLISHED_SCHEME",
     "REFERENCE_POLAR",
     "RULES",
     "ControlSet",

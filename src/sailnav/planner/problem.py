@@ -29,7 +29,13 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from sailnav.errors import ConfigError, load_toml, validate_mapping
 
-__all__ = ["GridSettings", "PlannerProblem", "PolarSettings", "SolverSettings"]
+__all__ = ["PUBLISHED_SCHEME", "GridSettings", "PlannerProblem", "PolarSettings",
+           "SolverSettings"]
+
+PUBLISHED_SCHEME = {"foot": "linear", "sweep_order": "forward", "switch_iterations": 1}
+"""Solver settings of the scheme as published: the linearised row-wise step and node-by-node
+Gauss-Seidel sweeps from the target outward, e.g.
+``PlannerProblem.reference(g=4, **PUBLISHED_SCHEME)``."""
 
 
 class _Strict(BaseModel):

@@ -161,6 +161,11 @@ def test_committed_switch_runs_to_its_end(plan):
     assert all(flags[: steps - 1]) and not flags[-1]
 
 
+def test_start_inside_the_target_arrives_at_once(plan):
+    ref = rollout(plan, (0.0, 0.0), (0.05, 0.0), ConstantWind(4.0, np.pi), t0=3.0)
+    assert ref.arrival_time == 3.0 and len(ref) == 2 and ref.x[-1] == 0.0
+
+
 def test_bad_reference_arguments(plan):
     wind = ConstantWind(4.0, np.pi)
     with pytest.raises(ConfigError, match="switch_motion"):

@@ -105,6 +105,8 @@ def _hit(px, py, vx, vy, gx, gy, rb, dt):
     """Fraction of ``dt`` at which ``p + v t`` first enters the disc, or -1."""
     dx = gx - px
     dy = gy - py
+    if dx * dx + dy * dy <= rb * rb:
+        return 0.0
     vv = vx * vx + vy * vy
     if vv == 0.0:
         return -1.0

@@ -15,7 +15,7 @@ from collections.abc import Callable
 import numpy as np
 
 from sailnav.control.base import ReferenceWindow
-from sailnav.planner import OnlinePlanner, rollout
+from sailnav.planner import OnlinePlanner, rollout, tack_from_heading
 from sailnav.sim.simulate import Limits, Plant, Status
 from sailnav.study import cache
 from sailnav.study.result import RunResult
@@ -65,8 +65,13 @@ def run(scenario: Scenario, seed: int | None = None, *,
     start = np.array([sc.start.x, sc.start.y])
     goal = np.array([sc.goal.x, sc.goal.y])
     # The nominal reference path: the plan rolled out open-loop in the realised wind.
-    nominal = rollout(plan, start, goal, wind, dt=dtc, t_max=sc.duration + 20 * dtc,
-                      rule=sc.planner.rule, switch_motion=sc.planner.switch_motion)
+    # It starts on the tack the boat is on.
+    psi0 = np.deg2rad(sc.start.heading_deg)
+    tack0 = int(tack_from_heading(psi0, float(np.ravel(wind.at(np.array([0.0]))
+                                                       .direction_to)[0])))
+    nominal = rollout(plan, start, goal, wind, tack=tack0, dt=dtc,
+                      t_max=sc.duration + 20 * dtc, rule=sc.planner.rule,
+                      switch_motion=sc.planner.switch_motion)
     nominal_window = _reference_window(nominal)
     online = None
     if sc.planner.mode == "online":
@@ -75,7 +80,6 @@ def run(scenario: Scenario, seed: int | None = None, *,
 
     plant = Plant(model, wind, disturbance=waves, dt=sc.sim.dt,
                   limits=Limits(max_heel_deg=sc.sim.max_heel_deg))
-    psi0 = np.deg2rad(sc.start.heading_deg)
     x = np.array([sc.start.x, sc.start.y, 0.0, psi0, sc.start.speed, 0.0, 0.0, 0.0])
     meas = sc.measurement
     n_h = getattr(controller, "horizon", 10)

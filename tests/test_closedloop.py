@@ -1,0 +1,117 @@
+"""Closed loop: scenarios validate, runs are pure functions of (scenario, seed), files are safe."""
+
+import shutil
+
+import numpy as np
+import pytest
+
+from sailnav.errors import ConfigError
+from sailnav.study.closedloop import run
+from sailnav.study.commands import PAPER_CASES, scenario_path
+from sailnav.study.result import RunResult, path_distance
+from sailnav.study.scenario import load_scenario
+
+FAST = {"controller": {"nmpc": {"jit": False}}}
+
+
+@pytest.fixture(scope="module")
+def side_wind():
+    sc = load_scenario(scenario_path("side_wind_deterministic"))
+    return sc.with_changes(duration=6.0, **FAST)
+
+
+@pytest.fixture(scope="module")
+def side_run(side_wind):
+    return run(side_wind.with_changes(controller={"kind": "baseline"}))
+
+
+@pytest.mark.parametrize("name", PAPER_CASES)
+def test_every_shipped_scenario_validates(name):
+    sc = load_scenario(scenario_path(name))
+    assert sc.name == name
+    assert sc.wind.speed == 4.0
+    assert sc.controller.nmpc.dt == 0.2 and sc.controller.nmpc.horizon == 10
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key"),
+    [('kind = "aware"', 'kind = "clever"', "controller.kind"),
+     ("duration = 25.0", "duration = -1.0", "duration"),
+     ("radius = 3.0", "radius = 3.0\nradiuss = 2.0", "goal.radiuss"),
+     ('kind = "constant"', 'kind = "steady"', "wind")],
+)
+def test_corrupted_scenario_gives_clear_error(tmp_path, old, new, key):
+    src = scenario_path("side_wind_deterministic")
+    text = src.read_text()
+    assert old in text
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace(old, new, 1))
+    with pytest.raises(ConfigError) as exc:
+        load_scenario(bad)
+    assert str(bad) in str(exc.value)
+    assert f"'{key}" in str(exc.value)
+
+
+def test_start_inside_goal_is_rejected(side_wind):
+    with pytest.raises(ConfigError, match="inside the goal"):
+        side_wind.with_changes(goal={"x": 0.5, "y": 0.5})
+
+
+def test_short_side_wind_run_tracks_its_reference(side_run):
+    m = side_run.metrics
+    assert side_run.status == "completed"
+    assert m["rmse_path"] < 0.5  # m, over 6 s of a beam reach
+    assert m["fallbacks"] == 0
+    assert m["time_low_controllability"] == 0.0
+    assert set(side_run.data.data_vars) >= {"x", "delta_r", "aw_angle", "margin_surge",
+                                           "solve_time", "ref_x"}
+
+
+def test_same_seed_bit_identical_and_other_seed_differs():
+    sc = load_scenario(scenario_path("side_wind_stochastic")).with_changes(
+        duration=3.0, controller={"kind": "baseline", "nmpc": {"jit": False}})
+    a, b = run(sc, 5), run(sc, 5)
+    c = run(sc, 6)
+    for v in ("x", "y", "psi", "delta_r", "delta_s_bar", "wind_direction_to"):
+        np.testing.assert_array_equal(a.data[v].values, b.data[v].values)
+    assert not np.array_equal(a.data.wind_direction_to.values, c.data.wind_direction_to.values)
+
+
+def test_result_roundtrip(tmp_path, side_run):
+    files = side_run.save(tmp_path)
+    back = RunResult.load(files["netcdf"])
+    np.testing.assert_array_equal(back.data.x.values, side_run.data.x.values)
+    assert back.metrics["rmse_path"] == pytest.approx(side_run.metrics["rmse_path"])
+    assert back.scenario["name"] == "side_wind_deterministic"
+    assert "versions" in files["json"].read_text()
+    assert files["csv"].read_text().startswith("time,")
+
+
+def test_interrupted_save_leaves_no_partial_file(tmp_path, side_run, monkeypatch):
+    import xarray as xr
+
+    def boom(self, path, *a, **k):
+        with open(path, "wb") as fh:
+            fh.write(b"partial")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", boom)
+    with pytest.raises(KeyboardInterrupt):
+        side_run.save(tmp_path, "interrupted")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_path_distance_closed_form():
+    path = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
+    pts = np.array([[5.0, 2.0], [12.0, 5.0], [-3.0, 4.0]])
+    np.testing.assert_allclose(path_distance(pts, path), [2.0, 2.0, 5.0])
+
+
+def test_scenario_files_are_copied_with_results(tmp_path, side_run):
+    shutil.rmtree(tmp_path, ignore_errors=True)
+    files = side_run.save(tmp_path)
+    import json
+
+    js = json.loads(files["json"].read_text())
+    assert js["scenario"]["controller"]["kind"] == "baseline"
+    assert js["seed"] == side_run.seed

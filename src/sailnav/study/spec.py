@@ -1,0 +1,447 @@
+"""The study file: scenarios x controllers x seeds, validated on load.
+
+A study (TOML) names scenario files, the controllers to run on each and the number of
+wind/wave seeds. Seeds come from ``numpy.random.SeedSequence(seed).spawn(n_seeds)``, each
+child turned into an integer run seed (``generate_state(1)[0]``, the same derivation as
+``sailnav reproduce``'s seed spread), and are shared by every scenario and controller: the
+runs are *paired*, so controllers are compared on the same wind and wave realisations.
+
+Example (``studies/comparison_200.toml``)::
+
+    name = "comparison_200"
+    seed = 1
+    n_seeds = 200
+    scenarios = ["../scenarios/comparison.toml"]
+    pairs = [["aware", "baseline"], ["aware", "los"], ["baseline", "los"]]
+
+    [[controllers]]
+    kind = "baseline"
+
+    [[controllers]]
+    kind = "aware"
+
+    [[controllers]]
+    kind = "los"
+    los = { corridor = 8.0 }
+
+    [output]
+    keep = ["x", "y", "psi", "aw_angle", "delta_r", "delta_s_bar"]
+
+Unknown keys, missing keys and values out of range raise
+:class:`~sailnav.errors.ConfigError` naming the file, the key and the allowed values, before
+any run starts; so do scenario files that do not load and overrides that do not validate.
+See ``docs/studies.md``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from sailnav.errors import ConfigError, format_validation_error, load_toml
+from sailnav.model.yacht import STATE_NAMES
+from sailnav.study.scenario import Scenario, load_scenario
+
+__all__ = [
+    "KEEPABLE",
+    "Cell",
+    "ControllerEntry",
+    "OutputSpec",
+    "RunTask",
+    "ScenarioEntry",
+    "StatsSpec",
+    "Study",
+    "StudySpec",
+    "build_study",
+    "config_hash",
+    "load_study",
+    "run_seeds",
+    "validate_study_mapping",
+]
+
+KEEPABLE = (*STATE_NAMES, "delta_r", "delta_s_bar", "wind_speed", "wind_direction_to",
+            "wind_speed_measured", "wind_direction_measured", "ref_x", "ref_y", "ref_psi",
+            "ref_speed", "aw_angle", "solve_time", "iterations", "fallback",
+            "margin_sway", "margin_yaw_rate", "margin_roll", "margin_surge")
+"""Per-step variables of a run that a study can keep in its ensemble (``output.keep``)."""
+
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
+_NAME_RULE = "letters, digits, '.', '_' and '-', starting with a letter or digit"
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ScenarioEntry(_Strict):
+    """A scenario of the study: its file and optional changes.
+
+    ``path`` is relative to the study file. ``name`` (default: the scenario's own) labels
+    the results; ``overrides`` are applied with ``Scenario.with_changes`` (nested tables
+    merge), after the study-wide ``[overrides]``.
+    """
+
+    path: str
+    name: str | None = None
+    overrides: dict[str, Any] = {}
+
+
+class ControllerEntry(_Strict):
+    """A controller of the study.
+
+    ``kind`` is one of ``baseline``, ``aware``, ``los``; ``label`` (default: the kind)
+    names it in the results; ``nmpc`` and ``los`` are merged into the scenario's
+    ``[controller.nmpc]`` and ``[controller.los]`` tables.
+    """
+
+    kind: Literal["baseline", "aware", "los"]
+    label: str | None = None
+    nmpc: dict[str, Any] = {}
+    los: dict[str, Any] = {}
+
+    @property
+    def name(self) -> str:
+        """The label, or the kind."""
+        return self.label or self.kind
+
+
+class OutputSpec(_Strict):
+    """What the study keeps.
+
+    ``keep``: per-step variables stored in the ensemble (dims run x time) on a common grid of
+    step ``time_step`` (s); ``full_runs``: also write each run's full NetCDF under
+    ``runs/``; ``figures``: draw the study figures.
+    """
+
+    keep: list[str] = ["x", "y", "psi", "phi", "u", "aw_angle", "delta_r", "delta_s_bar",
+                       "wind_direction_to"]
+    time_step: Annotated[float, Field(gt=0, le=10)] = 0.2
+    full_runs: bool = False
+    figures: bool = True
+
+    @field_validator("keep")
+    @classmethod
+    def _known(cls, v: list[str]) -> list[str]:
+        bad = [k for k in v if k not in KEEPABLE]
+        if bad:
+            raise ValueError(f"unknown variable(s) {bad}; allowed: {', '.join(KEEPABLE)}")
+        if len(set(v)) != len(v):
+            raise ValueError("duplicate variables")
+        return v
+
+
+class StatsSpec(_Strict):
+    """Bootstrap settings: resamples, confidence level and the bootstrap's own seed."""
+
+    bootstrap: Annotated[int, Field(ge=100, le=100000)] = 2000
+    confidence: Annotated[float, Field(gt=0.5, lt=1)] = 0.95
+    seed: Annotated[int, Field(ge=0)] = 0
+
+
+class StudySpec(_Strict):
+    """The study file's top level (see the module docstring)."""
+
+    name: str
+    description: str = ""
+    seed: Annotated[int, Field(ge=0)] = 0
+    n_seeds: Annotated[int, Field(ge=1, le=100000)]
+    scenarios: Annotated[list[str | ScenarioEntry], Field(min_length=1)]
+    controllers: Annotated[list[ControllerEntry], Field(min_length=1)]
+    pairs: list[tuple[str, str]] | None = None
+    overrides: dict[str, Any] = {}
+    output: OutputSpec = OutputSpec()
+    statistics: StatsSpec = StatsSpec()
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v: str) -> str:
+        if not _NAME.match(v):
+            raise ValueError(f"the name must use {_NAME_RULE}")
+        return v
+
+    @model_validator(mode="after")
+    def _check(self) -> StudySpec:
+        labels = [c.name for c in self.controllers]
+        if len(set(labels)) != len(labels):
+            raise ValueError(f"controller labels must be unique, got {labels} (set 'label')")
+        for lab in labels:
+            if not _NAME.match(lab):
+                raise ValueError(f"controller label {lab!r}: use {_NAME_RULE}")
+        for a, b in self.pairs or []:
+            if a not in labels or b not in labels or a == b:
+                raise ValueError(f"pair ({a!r}, {b!r}): both must be distinct controller "
+                                 f"labels, one of {labels}")
+        return self
+
+    def pair_list(self) -> list[tuple[str, str]]:
+        """The paired comparisons ``(a, b)`` (``a - b``): as given, else every pair in order."""
+        if self.pairs is not None:
+            return [tuple(p) for p in self.pairs]
+        labels = [c.name for c in self.controllers]
+        return [(labels[i], labels[j]) for i in range(len(labels))
+                for j in range(i + 1, len(labels))]
+
+
+def run_seeds(seed: int, n: int) -> list[int]:
+    """``n`` integer run seeds from ``SeedSequence(seed).spawn(n)`` (a prefix is stable)."""
+    kids = np.random.SeedSequence(seed).spawn(n)
+    seeds = [int(k.generate_state(1)[0]) for k in kids]
+    if len(set(seeds)) != len(seeds):  # pragma: no cover - 32-bit collision
+        raise ConfigError(f"study seed {seed}: two of the {n} derived run seeds coincide; "
+                          "choose another seed", key="seed")
+    return seeds
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One run of a study: everything a worker needs (picklable).
+
+    Attributes
+    ----------
+    run_id
+        ``<scenario>_<controller>_<seed>``: the run's file stem.
+    scenario_name, controller, kind
+        Labels of the cell and the controller kind.
+    seed_index, seed
+        Position in the study's seed list and the integer seed of the run.
+    scenario
+        The resolved scenario (controller kind and overrides applied).
+    keep, time_step
+        Trajectory variables to return, on a grid of this step from 0 to the duration.
+    full
+        Also return the run's full dataset.
+    config_hash
+        Hash of everything that determines the run's record (resolved scenario, seed, kept
+        variables, grid); a finished record is reused only when it matches.
+    """
+
+    run_id: str
+    scenario_name: str
+    controller: str
+    kind: str
+    seed_index: int
+    seed: int
+    scenario: Scenario
+    keep: tuple[str, ...]
+    time_step: float
+    full: bool
+    config_hash: str
+
+
+@dataclass(frozen=True)
+class Cell:
+    """A (scenario, controller) combination with its resolved scenario."""
+
+    scenario_name: str
+    controller: str
+    kind: str
+    scenario: Scenario
+
+
+@dataclass(frozen=True)
+class Study:
+    """A loaded, validated study: the spec, its cells and its seeds.
+
+    Attributes
+    ----------
+    spec
+        The validated file.
+    source
+        The study file (or ``"<memory>"``).
+    cells
+        Scenario x controller combinations, in file order (scenario-major).
+    seeds
+        The integer run seeds (``n_seeds`` of them).
+    """
+
+    spec: StudySpec
+    source: str
+    cells: tuple[Cell, ...]
+    seeds: tuple[int, ...]
+
+    @property
+    def name(self) -> str:
+        """The study's name."""
+        return self.spec.name
+
+    @property
+    def scenario_names(self) -> list[str]:
+        """Scenario labels, in file order."""
+        return list(dict.fromkeys(c.scenario_name for c in self.cells))
+
+    @property
+    def controller_names(self) -> list[str]:
+        """Controller labels, in file order."""
+        return [c.name for c in self.spec.controllers]
+
+    def tasks(self, n_seeds: int | None = None) -> list[RunTask]:
+        """The runs, seed-major (every cell of seed 0, then seed 1, ...).
+
+        Parameters
+        ----------
+        n_seeds
+            Use only the first ``n_seeds`` seeds (a prefix of the full study: the same runs).
+        """
+        n = len(self.seeds) if n_seeds is None else min(int(n_seeds), len(self.seeds))
+        out = self.spec.output
+        keep = tuple(out.keep)
+        tasks: list[RunTask] = []
+        for i, seed in enumerate(self.seeds[:n]):
+            for c in self.cells:
+                h = config_hash(c.scenario, seed, keep, out.time_step, out.full_runs)
+                tasks.append(RunTask(
+                    run_id=f"{c.scenario_name}_{c.controller}_{seed}",
+                    scenario_name=c.scenario_name, controller=c.controller, kind=c.kind,
+                    seed_index=i, seed=seed, scenario=c.scenario, keep=keep,
+                    time_step=out.time_step, full=out.full_runs, config_hash=h))
+        ids = [t.run_id for t in tasks]
+        if len(set(ids)) != len(ids):
+            raise ConfigError(f"{self.source}: two runs share a file name; rename a scenario "
+                              "or a controller label", source=self.source, key="name")
+        return tasks
+
+    def resolved(self) -> dict[str, Any]:
+        """The study with every default filled in, and the resolved scenario of each cell."""
+        return {"study": self.spec.model_dump(mode="json"), "source": self.source,
+                "seeds": list(self.seeds),
+                "cells": [{"scenario": c.scenario_name, "controller": c.controller,
+                           "kind": c.kind, "resolved": c.scenario.resolved()}
+                          for c in self.cells]}
+
+
+def config_hash(scenario: Scenario, seed: int, keep: tuple[str, ...], time_step: float,
+                full: bool) -> str:
+    """SHA-256 of what determines a run's record."""
+    blob = json.dumps({"scenario": scenario.resolved(), "seed": int(seed), "keep": list(keep),
+                       "time_step": float(time_step), "full": bool(full)}, sort_keys=True,
+                      default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def _apply(sc: Scenario, changes: dict[str, Any], where: str) -> Scenario:
+    if not changes:
+        return sc
+    try:
+        return sc.with_changes(**changes)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: the overrides do not validate:\n{exc}",
+                          source=exc.source, key=where) from None
+
+
+def build_study(spec: StudySpec, source: str = "<memory>",
+                base: Path | None = None) -> Study:
+    """Resolve a validated spec: load the scenarios, apply kinds and overrides, derive seeds.
+
+    Parameters
+    ----------
+    spec
+        The validated study.
+    source
+        Name of the study file (for messages).
+    base
+        Folder that scenario paths are relative to (default: the current directory).
+    """
+    base = Path(".") if base is None else base
+    cells = []
+    names: list[str] = []
+    for i, entry in enumerate(spec.scenarios):
+        e = ScenarioEntry(path=entry) if isinstance(entry, str) else entry
+        path = Path(e.path)
+        path = path if path.is_absolute() else base / path
+        if not path.exists():
+            raise ConfigError(f"{source}: key 'scenarios.{i}': scenario file {path} not found",
+                              source=source, key=f"scenarios.{i}")
+        sc = load_scenario(path)
+        sc = _apply(sc, spec.overrides, f"{source}: key 'overrides'")
+        sc = _apply(sc, e.overrides, f"{source}: key 'scenarios.{i}.overrides'")
+        name = e.name or sc.name
+        if not _NAME.match(name):
+            raise ConfigError(f"{source}: key 'scenarios.{i}': scenario name {name!r} must use "
+                              f"{_NAME_RULE} (set 'name')",
+                              source=source, key=f"scenarios.{i}.name")
+        if name in names:
+            raise ConfigError(f"{source}: key 'scenarios.{i}': scenario name {name!r} used "
+                              "twice (set 'name')", source=source, key=f"scenarios.{i}.name")
+        names.append(name)
+        for j, c in enumerate(spec.controllers):
+            ctl: dict[str, Any] = {"kind": c.kind}
+            if c.nmpc:
+                ctl["nmpc"] = c.nmpc
+            if c.los:
+                ctl["los"] = c.los
+            s = _apply(sc, {"controller": ctl}, f"{source}: key 'controllers.{j}'")
+            cells.append(Cell(name, c.name, c.kind, s))
+    seeds = run_seeds(spec.seed, spec.n_seeds)
+    return Study(spec=spec, source=source, cells=tuple(cells), seeds=tuple(seeds))
+
+
+def _model_at(model: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
+    """The pydantic model that holds the key at ``loc`` (``None`` when not a model)."""
+    cur: type[BaseModel] | None = model
+    for part in loc[:-1]:
+        if cur is None or not isinstance(part, str):
+            continue
+        field = cur.model_fields.get(part)
+        if field is None:
+            return None
+        cur = _first_model(field.annotation)
+    return cur
+
+
+def _first_model(ann: Any) -> type[BaseModel] | None:
+    if isinstance(ann, type) and issubclass(ann, BaseModel):
+        return ann
+    for arg in getattr(ann, "__args__", ()) or ():
+        m = _first_model(arg)
+        if m is not None:
+            return m
+    meta = getattr(ann, "__origin__", None)
+    return _first_model(meta) if meta not in (None, ann) else None
+
+
+def validate_study_mapping(data: dict[str, Any], source: str) -> StudySpec:
+    """Validate a study mapping; unknown keys are reported with the allowed keys."""
+    try:
+        return StudySpec.model_validate(data)
+    except ValidationError as exc:
+        err = format_validation_error(exc, source)
+        lines = str(err).split("\n")
+        for i, e in enumerate(exc.errors()):
+            if e["type"] == "extra_forbidden" and i < len(lines):
+                m = _model_at(StudySpec, tuple(e["loc"]))
+                if m is not None:
+                    lines[i] = lines[i].replace(
+                        "allowed keys are the documented ones",
+                        "allowed keys: " + ", ".join(m.model_fields))
+        raise ConfigError("\n".join(lines), source=source, key=err.key) from None
+
+
+def load_study(path: str | Path) -> Study:
+    """Load, validate and resolve a study file.
+
+    Raises
+    ------
+    sailnav.errors.ConfigError
+        Naming the file, the key and the allowed values (or the scenario file at fault).
+    """
+    path = Path(path)
+    data = load_toml(path)
+    if not isinstance(data, dict):  # pragma: no cover - tomllib always gives a table
+        raise ConfigError(f"{path}: not a TOML table", source=str(path))
+    spec = validate_study_mapping(data, str(path))
+    return build_study(spec, str(path), path.parent)
+

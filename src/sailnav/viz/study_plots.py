@@ -1,0 +1,178 @@
+"""Figures of Monte Carlo studies (read :class:`~sailnav.study.study.StudyResult` only).
+
+Per scenario: ECDFs of the final distance to the goal and of the arrival time, box plots of
+the path RMSE and of the time in the low-controllability zone, and a fan of the realised
+trajectories of every controller.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from sailnav.viz.sim_plots import save_figure
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from sailnav.study.study import StudyResult
+
+__all__ = ["ecdf_axes", "plot_boxes", "plot_ecdf", "plot_fan", "plot_study"]
+
+
+def _plt():  # noqa: ANN202
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _colors(n: int) -> list:
+    cmap = _plt().get_cmap("tab10")
+    return [cmap(i % 10) for i in range(n)]
+
+
+def ecdf_axes(ax: Axes, values: np.ndarray, n_total: int | None = None, **kw: object) -> None:
+    """Empirical CDF of the finite ``values``, normalised by ``n_total`` (default: their count).
+
+    With ``n_total`` larger than the finite count (runs that never arrived), the curve
+    plateaus below 1 at the fraction that has a value.
+    """
+    v = np.sort(np.asarray(values, dtype=float)[np.isfinite(values)])
+    n = n_total if n_total is not None else len(v)
+    if not len(v) or not n:
+        ax.plot([], [], **kw)
+        return
+    y = np.arange(1, len(v) + 1) / n
+    ax.step(np.concatenate([[v[0]], v]), np.concatenate([[0.0], y]), where="post", **kw)
+
+
+def _goal(res: StudyResult, scenario: str) -> dict:
+    for c in res.study["cells"]:
+        if c["scenario"] == scenario:
+            return c["resolved"]["goal"]
+    raise KeyError(scenario)
+
+
+def plot_ecdf(res: StudyResult, scenario: str, path: str | Path | None = None) -> Figure:
+    """ECDFs of the final distance to the goal and of the arrival time, per controller."""
+    plt = _plt()
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    radius = _goal(res, scenario)["radius"]
+    any_arrival = False
+    for c, col in zip(res.controllers, _colors(len(res.controllers)), strict=True):
+        fd = res.metric(scenario, c, "final_distance")
+        arr = res.metric(scenario, c, "arrival_time")
+        n = len(fd)
+        ecdf_axes(axs[0], fd, label=f"{c} (median {np.nanmedian(fd):.1f} m)" if np.isfinite(
+            fd).any() else c, color=col)
+        n_arr = int(np.isfinite(arr).sum())
+        ecdf_axes(axs[1], arr, n_total=n, label=f"{c} ({n_arr}/{n} arrived)", color=col)
+        any_arrival = any_arrival or n_arr > 0
+    axs[0].axvline(radius, color="tab:green", ls=":", lw=1, label="goal radius")
+    axs[0].set_xlabel("final distance to the goal (m)")
+    axs[1].set_xlabel("arrival time (s)")
+    duration = max(c["resolved"]["duration"] for c in res.study["cells"]
+                   if c["scenario"] == scenario)
+    axs[1].set_xlim(0, duration)
+    if not any_arrival:
+        axs[1].text(0.5, 0.5, "no run reached the goal radius", ha="center",
+                    transform=axs[1].transAxes, color="0.4")
+    for ax in axs:
+        ax.set_ylabel("fraction of runs")
+        ax.set_ylim(0, 1.02)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"{scenario}: empirical CDFs over seeds")
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+def plot_boxes(res: StudyResult, scenario: str, path: str | Path | None = None) -> Figure:
+    """Box plots of the path RMSE and of the time with |AWA| < 30 deg, per controller."""
+    plt = _plt()
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4.2), constrained_layout=True)
+    labels = res.controllers
+    for ax, (m, ylabel) in zip(axs, (("rmse_path", "path RMSE (m)"),
+                                     ("time_low_controllability",
+                                      "time with |AWA| < 30 deg (s)")), strict=True):
+        data = [v[np.isfinite(v)] for v in (res.metric(scenario, c, m) for c in labels)]
+        ax.boxplot(data, tick_labels=labels, showfliers=True)
+        for i, v in enumerate(data):
+            jitter = np.random.default_rng(i).uniform(-0.12, 0.12, len(v))
+            ax.plot(np.full(len(v), i + 1.0) + jitter, v, ".", ms=3, alpha=0.35, color="k")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3, axis="y")
+    fig.suptitle(f"{scenario}: distribution over seeds")
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+def plot_fan(res: StudyResult, scenario: str, path: str | Path | None = None,
+             max_runs: int = 200) -> Figure:
+    """Plan view (East right, North up) of every realised path, one panel per controller."""
+    plt = _plt()
+    labels = res.controllers
+    fig, axs = plt.subplots(1, len(labels), figsize=(4.6 * len(labels), 4.8),
+                            constrained_layout=True, squeeze=False)
+    g = _goal(res, scenario)
+    keep = json.loads(res.ensemble.attrs["trajectories"])
+    east, north = [g["y"] - g["radius"], g["y"] + g["radius"]], \
+        [g["x"] - g["radius"], g["x"] + g["radius"]]
+    for ax, c, col in zip(axs[0], labels, _colors(len(labels)), strict=True):
+        sub = res.select(scenario, c)
+        if "x" in keep and "y" in keep:
+            xs, ys = sub.x.values[:max_runs], sub.y.values[:max_runs]
+            alpha = float(np.clip(8.0 / max(len(xs), 1), 0.05, 0.8))
+            for x, y in zip(xs, ys, strict=True):
+                ax.plot(y, x, color=col, lw=0.8, alpha=alpha)
+            if len(xs) and np.isfinite(xs).any():
+                with np.errstate(all="ignore"):
+                    ax.plot(np.nanmedian(ys, axis=0), np.nanmedian(xs, axis=0), color="k",
+                            lw=1.2, ls="--", label="pointwise median")
+                east += [np.nanmin(ys), np.nanmax(ys)]
+                north += [np.nanmin(xs), np.nanmax(xs)]
+                if "final_x" in sub and "final_y" in sub:
+                    ax.plot(sub.final_y.values, sub.final_x.values, ".", color=col, ms=3)
+        ax.add_patch(plt.Circle((g["y"], g["x"]), g["radius"], fill=False, color="tab:green"))
+        ax.plot(g["y"], g["x"], "g*", ms=10)
+        ax.set_title(f"{c} ({sub.sizes['run']} runs)")
+        ax.set_xlabel("East y (m)")
+        ax.grid(alpha=0.3)
+    # The same square window on every panel, equal scales.
+    cx, cy = (min(east) + max(east)) / 2, (min(north) + max(north)) / 2
+    half = 0.55 * max(max(east) - min(east), max(north) - min(north), 10.0)
+    for ax in axs[0]:
+        ax.set_xlim(cx - half, cx + half)
+        ax.set_ylim(cy - half, cy + half)
+        ax.set_aspect("equal", adjustable="box")
+    axs[0][0].set_ylabel("North x (m)")
+    axs[0][0].legend(fontsize=8, loc="best")
+    fig.suptitle(f"{scenario}: realised trajectories over seeds")
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+def plot_study(res: StudyResult, folder: str | Path | None = None) -> dict[str, Figure]:
+    """Every study figure; saved as ``<scenario>_{ecdf,boxes,fan}.png/.svg`` in ``folder``."""
+    plt = _plt()
+    figs: dict[str, Figure] = {}
+    for s in res.scenarios:
+        figs[f"{s}_ecdf"] = plot_ecdf(res, s)
+        figs[f"{s}_boxes"] = plot_boxes(res, s)
+        figs[f"{s}_fan"] = plot_fan(res, s)
+    if folder is not None:
+        for k, f in figs.items():
+            save_figure(f, Path(folder) / k)
+        for f in figs.values():
+            plt.close(f)
+    return figs

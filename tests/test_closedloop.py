@@ -115,3 +115,12 @@ def test_scenario_files_are_copied_with_results(tmp_path, side_run):
     js = json.loads(files["json"].read_text())
     assert js["scenario"]["controller"]["kind"] == "baseline"
     assert js["seed"] == side_run.seed
+
+
+def test_animation_writes_a_gif(tmp_path, side_run):
+    from PIL import Image
+
+    path = side_run.animate(tmp_path / "run.gif", every=10)
+    with Image.open(path) as im:
+        assert im.n_frames >= 3
+    assert not list(tmp_path.glob(".*"))

@@ -105,7 +105,7 @@ def _run(args: argparse.Namespace) -> int:
     from sailnav.study.commands import run_one
 
     run_one(args.scenario, args.seed, args.out, args.controller, progress=not args.quiet,
-            jit=False if args.no_jit else None)
+            jit=False if args.no_jit else None, animate=args.animate)
     return 0
 
 
@@ -134,6 +134,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="override the scenario's controller")
     r.add_argument("--no-jit", action="store_true", help="do not compile the NMPC")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--animate", action="store_true",
+                   help="also write a GIF of boat, sail, rudder, wind and predicted horizon")
     r.set_defaults(func=_run)
 
     rp = sub.add_parser("reproduce", help="the paper's nine cases with the paper's figures")

@@ -85,7 +85,7 @@ def run(scenario: Scenario, seed: int | None = None, *,
     n_h = getattr(controller, "horizon", 10)
     rec: dict[str, list] = {k: [] for k in (
         "t", "x", "u", "wind", "wind_meas", "ref", "solve_time", "iterations", "success",
-        "fallback", "max_slack", "cost", "pred_margin_min")}
+        "fallback", "max_slack", "cost", "pred_margin_min", "predicted")}
     status, message, t = Status.COMPLETED, "", 0.0
     wall0 = time.perf_counter()
     for k in range(n_steps):
@@ -119,6 +119,11 @@ def run(scenario: Scenario, seed: int | None = None, *,
         rec["fallback"].append(info.fallback)
         rec["max_slack"].append(info.max_slack)
         rec["cost"].append(info.cost)
+        pred = np.full((n_h + 1, 2), np.nan)
+        if info.predicted is not None:
+            p_xy = np.asarray(info.predicted)[: n_h + 1, :2]
+            pred[: len(p_xy)] = p_xy
+        rec["predicted"].append(pred)
         rec["pred_margin_min"].append(
             np.min(info.margins, axis=0) if info.margins is not None and info.margins.size
             else np.full(4, np.nan))

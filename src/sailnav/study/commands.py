@@ -60,7 +60,7 @@ def _progress_bar(total: int, desc: str):  # noqa: ANN202
 
 def run_one(path: str | Path, seed: int | None = None, out: str | Path = "out/run",
             controller: str | None = None, progress: bool = True,
-            jit: bool | None = None) -> RunResult:
+            jit: bool | None = None, animate: bool = False) -> RunResult:
     """``sailnav run``: one run with a progress bar, a summary and the files."""
     sc = load_scenario(scenario_path(str(path)))
     changes: dict = {}
@@ -79,6 +79,8 @@ def run_one(path: str | Path, seed: int | None = None, out: str | Path = "out/ru
             bar.close()
     files = res.save(out)
     res.plot(out)
+    if animate:
+        files["animation"] = res.animate(Path(out) / f"{sc.name}_seed{res.seed}.gif", every=2)
     print(res.summary())
     print("wrote " + ", ".join(str(p) for p in files.values()) + " and figures")
     return res

@@ -110,6 +110,7 @@ class RunResult:
         out = model.outputs.map(len(t))(x.T, u_pad.T, w_pad.T, np.zeros((4, len(t))))
         names = model.outputs.name_out()
         aw = np.asarray(out[names.index("aw_angle")]).ravel()
+        sail_angle = np.asarray(out[names.index("sail_angle")]).ravel()
         c = scenario.controller.nmpc.constraints
         ms = MarginSettings(eps_v=c.eps_v if c else 0.01, eps_r=c.eps_r if c else 0.002)
         margins = Margins(model, ms).trajectory(x, u_pad, w_pad)
@@ -127,7 +128,7 @@ class RunResult:
             wind_direction_measured=("time", pad(wm[:, 1] if n else [])),
             ref_x=("time", pad(ref[:, 0])), ref_y=("time", pad(ref[:, 1])),
             ref_psi=("time", pad(ref[:, 2])), ref_speed=("time", pad(ref[:, 3])),
-            aw_angle=("time", aw),
+            aw_angle=("time", aw), sail_angle=("time", sail_angle),
             solve_time=("time", pad(records["solve_time"])),
             iterations=("time", pad(records["iterations"])),
             solve_success=("time", pad(np.asarray(records["success"], dtype=float))),
@@ -140,6 +141,12 @@ class RunResult:
             data[f"pred_margin_{name}"] = ("time", pad(pred_margins[:, j] if n else []))
         ds = xr.Dataset(data, coords={"time": t})
         ds["time"].attrs["units"] = "s"
+        pred = np.asarray(records.get("predicted", []), dtype=float)
+        if pred.size:
+            pred = np.concatenate([pred, np.full((1, *pred.shape[1:]), np.nan)])
+            ds["pred_x"] = (("time", "horizon"), pred[:, :, 0])
+            ds["pred_y"] = (("time", "horizon"), pred[:, :, 1])
+            ds["pred_x"].attrs["description"] = "controller's predicted North position"
         goal = np.array([scenario.goal.x, scenario.goal.y])
         dist = np.hypot(*(x[:, :2] - goal).T)
         fb = np.asarray(records["fallback"], dtype=bool)
@@ -224,7 +231,9 @@ class RunResult:
         with atomic_path(nc) as tmp:
             self.to_dataset().to_netcdf(tmp)
         with atomic_path(csv) as tmp:
-            self.data.to_dataframe().to_csv(tmp)
+            per_step = self.data.drop_vars([v for v in self.data.data_vars
+                                            if "horizon" in self.data[v].dims])
+            per_step.drop_dims("horizon", errors="ignore").to_dataframe().to_csv(tmp)
         atomic_write_text(js, json.dumps({"scenario": self.scenario, "seed": self.seed,
                                           "status": self.status, "metrics": self.metrics,
                                           "events": self.events,
@@ -266,3 +275,9 @@ class RunResult:
         from sailnav.viz.run_plots import plot_run
 
         return plot_run(self, folder, stem)
+
+    def animate(self, path: str | Path, fps: int = 10, every: int = 1) -> Path:
+        """GIF (or MP4, by the suffix) of boat, sail, rudder, wind and predicted horizon."""
+        from sailnav.viz.animation import animate_run
+
+        return animate_run(self, path, fps=fps, every=every)

@@ -20,6 +20,7 @@ intervals.
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import tempfile
 import time
@@ -62,12 +63,28 @@ def _measure(label: str, study, out: Path, n_seeds: int, workers: int, **kw) -> 
             "per_core": per_core}
 
 
+def _same_records(a: Path, b: Path) -> str:
+    """How many records of ``a`` equal those of ``b`` (timing metrics aside)."""
+    timing = {"wall_time", "solve_ms_min", "solve_ms_median", "solve_ms_p95", "solve_ms_max"}
+
+    def det(p: Path) -> tuple:
+        r = json.loads(p.read_text())
+        m = {k: v for k, v in r["metrics"].items() if k not in timing}
+        return r["status"], json.dumps(m, sort_keys=True), json.dumps(r["trajectory"])
+
+    names = sorted(p.name for p in (a / "runs").glob("*.json"))
+    same = sum(det(a / "runs" / n) == det(b / "runs" / n) for n in names)
+    return f"{same}/{len(names)}"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=20, help="first N seeds of the 200")
     ap.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
     ap.add_argument("--skip-dask", action="store_true")
+    ap.add_argument("--dask-first", action="store_true",
+                    help="run the Dask measurement before the local pool (order effects)")
     ap.add_argument("--out", default=None, help="keep the outputs here (default: temp)")
     args = ap.parse_args()
 
@@ -89,20 +106,34 @@ def main() -> None:
     base = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="bench_study_"))
     for sub in ("local", "dask"):
         shutil.rmtree(base / sub, ignore_errors=True)
-    local = _measure("local pool", study, base / "local", n, workers,
-                     executor=LocalPool(workers=workers))
-    if not args.skip_dask:
+    def run_local() -> dict:
+        return _measure("local pool", study, base / "local", n, workers,
+                        executor=LocalPool(workers=workers))
+
+    def run_dask() -> dict:
         from distributed import LocalCluster
 
         t0 = time.perf_counter()
         with LocalCluster(processes=True, n_workers=workers, threads_per_worker=1,
                           dashboard_address=None) as cluster:
             print(f"Dask LocalCluster start: {time.perf_counter() - t0:.1f} s")
-            dask = _measure("dask", study, base / "dask", n, workers,
+            return _measure("dask", study, base / "dask", n, workers,
                             scheduler=cluster.scheduler_address)
+
+    if args.skip_dask:
+        local = run_local()
+    else:
+        if args.dask_first:
+            dask = run_dask()
+            local = run_local()
+        else:
+            local = run_local()
+            dask = run_dask()
         ratio = dask["est"] / local["est"]
         print(f"Dask / local pool, 600-run time: {ratio:.3f} (target <= 1.15); "
               f"measured wall ratio {dask['wall'] / local['wall']:.3f}")
+        same = _same_records(base / "local", base / "dask")
+        print(f"identical records (timing metrics aside), local vs Dask: {same}")
     res = local["result"]
     print("\nheadline (paired over the same seeds; mean difference [95 % CI]):")
     print(res.headline())

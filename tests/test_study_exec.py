@@ -121,3 +121,13 @@ def test_killed_study_resumes(tmp_path):
     for name, blob in before.items():  # finished runs were not rerun
         assert after[name] == blob
     assert not list(runs.glob(".*.tmp"))
+
+
+def test_local_workers_get_single_threaded_blas(monkeypatch):
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.setenv("MKL_NUM_THREADS", "3")  # a user's setting is kept
+    out = list(LocalPool(workers=1).map_unordered(
+        os.getenv, ["OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"]))
+    assert sorted((t, r) for t, r, _ in out) == [("MKL_NUM_THREADS", "3"),
+                                                 ("OPENBLAS_NUM_THREADS", "1")]
+    assert "OPENBLAS_NUM_THREADS" not in os.environ  # the parent's environment is restored

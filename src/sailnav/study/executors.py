@@ -14,6 +14,7 @@ make each worker build its model, plan and solvers once.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import signal
@@ -24,9 +25,29 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
-__all__ = ["DaskPool", "Executor", "LocalPool", "SerialPool", "available_cores"]
+__all__ = ["DaskPool", "Executor", "LocalPool", "SerialPool", "WORKER_ENV",
+           "available_cores"]
 
 Outcome = tuple[Any, Any, BaseException | None]
+
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+"""Environment of local workers (where not set by the user), as Dask's nanny sets it: one
+BLAS/OpenMP thread per process. With one process per core, multi-threaded BLAS only adds
+contention (measured: the closed loop of an NMPC run ~1.8x slower with two pool workers
+each running two OpenBLAS threads on two cores)."""
+
+
+@contextlib.contextmanager
+def _environ(extra: dict[str, str]) -> Iterator[None]:
+    """Set the variables of ``extra`` that are unset, for the duration of the block."""
+    added = [k for k in extra if k not in os.environ]
+    for k in added:
+        os.environ[k] = extra[k]
+    try:
+        yield
+    finally:
+        for k in added:
+            os.environ.pop(k, None)
 
 
 def available_cores() -> int:
@@ -92,10 +113,13 @@ class LocalPool:
     max_retries
         How often a task whose worker process died (``BrokenProcessPool``: a crash, the OOM
         killer) is resubmitted to a fresh pool before it is reported as failed.
+    worker_env
+        Environment variables set for the workers where the user has not set them (default
+        :data:`WORKER_ENV`: one BLAS/OpenMP thread per process).
     """
 
     def __init__(self, workers: int | None = None, context: str = "spawn",
-                 max_retries: int = 1):
+                 max_retries: int = 1, worker_env: dict[str, str] | None = None):
         if context not in ("spawn", "forkserver"):
             raise ValueError(f"context must be 'spawn' or 'forkserver', got {context!r}")
         if workers is not None and int(workers) < 1:
@@ -103,13 +127,17 @@ class LocalPool:
         self.n_workers = int(workers) if workers is not None else available_cores()
         self.context = context
         self.max_retries = int(max_retries)
+        self.worker_env = dict(WORKER_ENV if worker_env is None else worker_env)
         self.description = f"local pool, {self.n_workers} processes ({context})"
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]
                       ) -> Iterator[Outcome]:
         """Run ``fn`` over ``tasks``; yield outcomes as they finish."""
+        with _environ(self.worker_env):  # inherited by the spawned workers
+            yield from self._map(fn, list(tasks))
+
+    def _map(self, fn: Callable[[Any], Any], todo: list[Any]) -> Iterator[Outcome]:
         ctx = mp.get_context(self.context)
-        todo = list(tasks)
         tries: dict[int, int] = {}
         while todo:
             pool = ProcessPoolExecutor(max_workers=min(self.n_workers, len(todo)),

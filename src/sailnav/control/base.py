@@ -79,11 +79,14 @@ class StepInfo:
     cost
         Optimal cost (NaN when not applicable).
     max_slack
-        Largest slack of the soft constraints (0 when none).
+        Largest slack of the soft constraints (0 when none). The NMPC reports the
+        controllability margins here (normalised units); its terminal set's slack is in
+        ``extra["terminal_slack"]``.
     fallback
         Whether the returned input came from the fallback rule.
     margins
-        Constraint margins along the prediction, shape (N, n_margins), if computed.
+        Constraint margins along the prediction, shape (N + 1, n_margins) for the NMPC
+        (nodes 0..N), if computed.
     predicted
         Predicted states, shape (N + 1, 8), if any.
     extra

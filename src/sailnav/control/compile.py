@@ -1,10 +1,12 @@
 """Compiled NLP solvers, cached on disk.
 
 The NLP's functions (cost, constraints, their derivatives) are generated as C code by
-CasADi, compiled once with the system C compiler into a shared library named by a hash of
-the generated source, and loaded by ``casadi.nlpsol`` from that library. A second process
-(or a later run) with the same problem finds the library and skips the 15-30 s build.
-Without a working compiler the interpreted (SX-expanded) solver is used instead.
+CasADi from the MX graph (the shooting-stage function and its derivatives appear once as C
+functions instead of N inlined copies: a smaller file and a much faster build), compiled
+once with the system C compiler into a shared library named by a hash of the generated
+source, and loaded by ``casadi.nlpsol`` from that library. A second process (or a later run)
+with the same problem finds the library and skips the build (15-40 s). Without a working
+compiler, or when the build fails, the interpreted (SX-expanded) solver is used instead.
 """
 
 from __future__ import annotations
@@ -18,11 +20,12 @@ from pathlib import Path
 
 import casadi as ca
 
-__all__ = ["cache_dir", "compiled_nlpsol", "find_compiler"]
+__all__ = ["cache_dir", "compiled_function", "compiled_library", "compiled_nlpsol",
+           "find_compiler"]
 
 
 def cache_dir() -> Path:
-    """Folder of compiled solvers: ``$SAILNAV_CACHE`` or ``~/.cache/sailnav/casadi``."""
+    """Folder of compiled solvers: ``$SAILNAV_CACHE/casadi`` or ``~/.cache/sailnav/casadi``."""
     root = os.environ.get("SAILNAV_CACHE")
     base = Path(root) if root else Path.home() / ".cache" / "sailnav"
     path = base / "casadi"
@@ -38,9 +41,85 @@ def find_compiler() -> str | None:
     return None
 
 
+def _build(name: str, generate: object, salt: bytes, flags: tuple[str, ...]
+           ) -> tuple[Path | None, str]:
+    """Generate C code with ``generate(filename)`` and compile it into the cache.
+
+    The code is generated in a temporary folder; a library with the same hash already in the
+    cache is returned without compiling.
+    """
+    cc = find_compiler()
+    if cc is None:
+        return None, "interpreted: no C compiler found"
+    with tempfile.TemporaryDirectory(prefix="sailnav-cg-") as tmp:
+        cwd = os.getcwd()
+        try:
+            os.chdir(tmp)
+            generate(f"{name}.c")
+        finally:
+            os.chdir(cwd)
+        src = Path(tmp) / f"{name}.c"
+        code = src.read_bytes()
+        key = hashlib.sha256(code + salt + " ".join(flags).encode()).hexdigest()[:16]
+        lib = cache_dir() / f"{name}_{key}.so"
+        if lib.exists():
+            return lib, "compiled (cached)"
+        out = Path(tmp) / "lib.so"
+        try:
+            subprocess.run([cc, *flags, "-fPIC", "-shared", str(src), "-o", str(out), "-lm"],
+                           check=True, capture_output=True, timeout=900)
+        except (subprocess.SubprocessError, OSError) as exc:
+            return None, f"interpreted: compilation failed ({exc})"
+        # Atomic publication: concurrent builders of the same problem never see a partial file.
+        tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
+        shutil.copyfile(out, tmp_lib)
+        os.replace(tmp_lib, lib)
+    return lib, "compiled"
+
+
+def compiled_function(fn: ca.Function, flags: tuple[str, ...] = ("-O2",)
+                      ) -> tuple[ca.Function, str]:
+    """A CasADi function as compiled code (cached like the NLPs), or itself as fallback.
+
+    Returns
+    -------
+    function, mode
+        The loaded external function (or ``fn``) and the mode string.
+    """
+    lib, mode = _build(fn.name(), lambda fname: fn.generate(fname), b"function", flags)
+    if lib is None:
+        return fn, mode
+    try:
+        return ca.external(fn.name(), str(lib)), mode
+    except RuntimeError as exc:
+        return fn, f"interpreted: loading the compiled library failed ({exc})"
+
+
+def compiled_library(name: str, plugin: str, nlp: dict, opts: dict,
+                     flags: tuple[str, ...] = ("-O2",)) -> tuple[Path | None, str]:
+    """Generate, compile (or find in the cache) the shared library of an NLP's functions.
+
+    Parameters
+    ----------
+    name, plugin, nlp, opts
+        As for ``casadi.nlpsol`` (the plugin decides which derivative functions exist).
+    flags
+        Compiler flags.
+
+    Returns
+    -------
+    library, mode
+        The library path (``None`` when none could be built) and ``"compiled (cached)"``,
+        ``"compiled"`` or ``"interpreted: <why>"``.
+    """
+    graph = ca.nlpsol(name, plugin, nlp, opts)
+    return _build(f"{name}_nlp", graph.generate_dependencies, plugin.encode(), flags)
+
+
 def compiled_nlpsol(name: str, plugin: str, nlp: dict, opts: dict,
-                    flags: tuple[str, ...] = ("-O2",)) -> tuple[ca.Function, str]:
-    """An ``nlpsol`` whose NLP functions run as compiled code.
+                    flags: tuple[str, ...] = ("-O2",),
+                    library: Path | None = None) -> tuple[ca.Function, str]:
+    """An ``nlpsol`` whose NLP functions run as compiled code (or the interpreted fallback).
 
     Parameters
     ----------
@@ -48,44 +127,20 @@ def compiled_nlpsol(name: str, plugin: str, nlp: dict, opts: dict,
         As for ``casadi.nlpsol``.
     flags
         Compiler flags.
+    library
+        A library from :func:`compiled_library` for this NLP (skips the code generation).
 
     Returns
     -------
     solver, mode
         The solver and ``"compiled (cached)"``, ``"compiled"`` or ``"interpreted: <why>"``.
     """
-    interp_opts = {**opts, "expand": True}
-    cc = find_compiler()
-    if cc is None:
-        return ca.nlpsol(name, plugin, nlp, interp_opts), "interpreted: no C compiler found"
-    base = ca.nlpsol(name, plugin, nlp, interp_opts)
-    # Generate from the MX graph: the shooting-stage function and its derivatives appear
-    # once as C functions instead of N inlined copies (smaller code, much faster build).
-    graph = ca.nlpsol(name, plugin, nlp, opts)
-    with tempfile.TemporaryDirectory(prefix="sailnav-cg-") as tmp:
-        cwd = os.getcwd()
+    mode = "compiled (cached)"
+    if library is None:
+        library, mode = compiled_library(name, plugin, nlp, opts, flags)
+    if library is not None:
         try:
-            os.chdir(tmp)
-            graph.generate_dependencies(f"{name}_nlp.c")
-        finally:
-            os.chdir(cwd)
-        src = Path(tmp) / f"{name}_nlp.c"
-        code = src.read_bytes()
-        key = hashlib.sha256(code + plugin.encode() + " ".join(flags).encode()).hexdigest()[:16]
-        lib = cache_dir() / f"{name}_{key}.so"
-        mode = "compiled (cached)"
-        if not lib.exists():
-            mode = "compiled"
-            out = Path(tmp) / "lib.so"
-            try:
-                subprocess.run([cc, *flags, "-fPIC", "-shared", str(src), "-o", str(out), "-lm"],
-                               check=True, capture_output=True, timeout=600)
-            except (subprocess.SubprocessError, OSError) as exc:
-                return base, f"interpreted: compilation failed ({exc})"
-            tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
-            shutil.copyfile(out, tmp_lib)
-            os.replace(tmp_lib, lib)
-    try:
-        return ca.nlpsol(name, plugin, str(lib), opts), mode
-    except RuntimeError as exc:
-        return base, f"interpreted: loading the compiled library failed ({exc})"
+            return ca.nlpsol(name, plugin, str(library), opts), mode
+        except RuntimeError as exc:
+            mode = f"interpreted: loading the compiled library failed ({exc})"
+    return ca.nlpsol(name, plugin, nlp, {**opts, "expand": True}), mode

@@ -13,7 +13,7 @@ from sailnav.analysis.margins import Margins, MarginSettings
 from sailnav.control.settings import ConstraintSettings
 from sailnav.model.yacht import YachtModel
 
-__all__ = ["controllability_margins", "enabled_families"]
+__all__ = ["controllability_margins", "enabled_families", "margin_settings"]
 
 _FORM = {"sign_locked": "signed", "squared": "squared", "abs": "abs"}
 
@@ -23,13 +23,19 @@ def enabled_families(c: ConstraintSettings) -> tuple[str, ...]:
     return tuple(f for f in ("sway", "yaw_rate", "roll", "surge") if getattr(c, f))
 
 
+def margin_settings(c: ConstraintSettings) -> MarginSettings:
+    """The analysis' margin parameters for constraint settings ``c``."""
+    form = _FORM[c.form]
+    return MarginSettings(eps_v=c.eps_v, eps_r=c.eps_r, sway_form=form, yaw_form=form,
+                          resistance=c.resistance, scales=dict(c.scales))
+
+
 def controllability_margins(model: YachtModel, c: ConstraintSettings) -> ca.Function:
     """``g(x, u, w, sign) -> margins`` (normalised, >= 0 wanted) of the enabled families.
 
-    Each row is divided by its family's scale (``eps_v``, ``eps_r``, 1 m/s, the surge-force
-    scale) so that one slack penalty weighs the families alike.
+    Each row is divided by its family's scale (``eps_v``, ``eps_r``, 1 m/s, 100 N unless
+    ``c.scales`` overrides them) so that one slack penalty weighs the families alike: a
+    normalised violation of 1 is the loss of one whole margin at one stage.
     """
-    form = _FORM[c.form]
-    ms = MarginSettings(eps_v=c.eps_v, eps_r=c.eps_r, sway_form=form, yaw_form=form)
-    margins = Margins(model, ms)
+    margins = Margins(model, margin_settings(c))
     return margins.all_function(enabled_families(c), normalized=True, sign_input=True)

@@ -1,10 +1,11 @@
 """The NMPC: the paper's baseline (eq 2) and the controllability-aware controller (eq 20).
 
 One class, configured by :class:`~sailnav.control.settings.NMPCSettings`. The solver is
-built once; each step passes the measured state, the reference over the horizon and the
-wind as parameters, and warm-starts from the previous primal and dual solution shifted by
-one stage. A failed solve never raises: the next input of the shifted previous plan is
-applied (or a safe default), and the failure is counted.
+built once; each step passes the measured state, the reference over the horizon, the wind
+and the sign schedule of the sign-locked constraints as parameters, and warm-starts from the
+previous primal and dual solution shifted by one stage (the last stage propagated with the
+model). A failed solve never raises: the next input of the shifted previous plan is applied
+(or a safe default), and the failure is counted.
 """
 
 from __future__ import annotations
@@ -16,45 +17,101 @@ import casadi as ca
 import numpy as np
 
 from sailnav.control.base import ReferenceWindow, StepInfo
-from sailnav.control.compile import compiled_nlpsol
+from sailnav.control.compile import compiled_function, compiled_library, compiled_nlpsol
 from sailnav.control.ocp import NU, NZ, OCP, build_ocp, stage_dynamics
 from sailnav.control.settings import NMPCSettings, parse_nmpc_settings
 from sailnav.model.yacht import YachtModel
 
-__all__ = ["NMPC"]
+__all__ = ["NMPC", "solver_options"]
 
-# qrqp's active-set iterations are capped: a rare hard QP otherwise takes 100s of ms.
-_QUIET_QP = {"print_iter": False, "print_header": False, "print_info": False,
-             "error_on_fail": False, "max_iter": 100}
+_QP_OPTIONS: dict[str, dict] = {
+    # piqp: proximal interior point; sparse backend. Its default tolerances (1e-8, 1e-9)
+    # are far below what an SQP step needs.
+    "piqp": {"error_on_fail": False,
+             "piqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-8, "max_iter": 100}},
+    # qrqp: active set; a rare hard QP otherwise takes 100s of ms.
+    "qrqp": {"print_iter": False, "print_header": False, "print_info": False,
+             "error_on_fail": False, "max_iter": 100},
+    # hpipm: Riccati-based interior point; detects the stage structure of the QP.
+    "hpipm": {"error_on_fail": False, "hpipm": {"iter_max": 50}},
+    "osqp": {"error_on_fail": False, "warm_start_primal": True,
+             "osqp": {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6, "max_iter": 4000,
+                      "polish": True}},
+}
+
+# Statuses of an iterate stopped early (iteration cap, no more progress; sqpmethod also
+# reports "Solve_Succeeded" with success False when its last QP failed) that may be applied
+# when it satisfies the constraints; any other unsuccessful status is a failure.
+_EARLY_STOP = ("Maximum_Iterations_Exceeded", "Search_Direction_Becomes_Too_Small",
+               "Maximum_CpuTime_Exceeded", "Maximum_WallTime_Exceeded",
+               "Solved_To_Acceptable_Level", "Solve_Succeeded", "Feasible_Point_Found",
+               "MAXITER", "MAX_ITER")
 
 
-def _solver_options(settings: NMPCSettings, ocp: OCP) -> tuple[str, dict]:
+_FATROP_FLAGS = {0: "Solve_Succeeded", 1: "Maximum_Iterations_Exceeded"}
+
+
+def _status_name(status: object) -> str:
+    """A readable status (fatrop reports its return flag as an integer)."""
+    if isinstance(status, int | float) and not isinstance(status, bool):
+        return _FATROP_FLAGS.get(int(status), f"return flag {int(status)}")
+    return str(status)
+
+
+def solver_options(settings: NMPCSettings, ocp: OCP, full: bool = False
+                   ) -> tuple[str, dict]:
+    """The ``nlpsol`` plugin and options for ``settings``.
+
+    Parameters
+    ----------
+    settings
+        NMPC settings.
+    ocp
+        The built problem (for the Gauss-Newton Hessian and fatrop's equality flags).
+    full
+        For ``rti``: the options of the full SQP solve that initialises the iteration.
+
+    Returns
+    -------
+    plugin, options
+        Arguments of ``casadi.nlpsol``.
+    """
     st = settings
-    common = {"print_time": False, "record_time": True}
-    gn = st.hessian == "gauss-newton"
+    common = {"print_time": False, "record_time": True, "calc_lam_p": False}
+    custom = {"gauss-newton": (ocp.hess_gn, ocp.hess_gn_triu),
+              "euler": (ocp.hess_euler, ocp.hess_euler_triu)}.get(st.hessian)
+    cap = st.iteration_cap
     if st.solver in ("sqpmethod", "rti"):
+        rti = st.solver == "rti" and not full
         # eigen-clip convexification; its eigen-solver needs more than the default iterations
-        hess = {"hess_lag": ocp.hess_gn} if gn else {"convexify_strategy": "eigen-clip",
-                                                      "max_iter_eig": 5000}
+        hess = {"convexify_strategy": "eigen-clip", "max_iter_eig": 5000}
+        if custom is not None:
+            hess["hess_lag"] = custom[0]
+            if st.hessian == "gauss-newton":  # positive semi-definite already
+                hess = {"hess_lag": custom[0]}
         return "sqpmethod", {
-            **common, "qpsol": "qrqp", "qpsol_options": _QUIET_QP, **hess,
-            "max_iter": 1 if st.solver == "rti" else st.max_iter, "tol_pr": st.tol,
-            "tol_du": st.tol, "min_step_size": 1e-12, "print_header": False,
-            "print_iteration": False, "print_status": False, "error_on_fail": False}
+            **common, "qpsol": st.qpsol, "qpsol_options": _QP_OPTIONS[st.qpsol], **hess,
+            "max_iter": 1 if rti else cap, "tol_pr": st.tol, "tol_du": st.tol_du,
+            "min_step_size": st.min_step, "print_header": False, "print_iteration": False,
+            "print_status": False, "error_on_fail": False,
+            # the real-time iteration takes the full step
+            **({"max_iter_ls": 0} if rti else {})}
     if st.solver == "ipopt":
-        hess = {"hess_lag": ocp.hess_gn_triu} if gn else {}
+        hess = {"hess_lag": custom[1]} if custom is not None else {}
         return "ipopt", {
             **common, **hess, "ipopt.print_level": 0, "ipopt.sb": "yes",
-            "ipopt.max_iter": st.max_iter, "ipopt.tol": st.tol,
+            "ipopt.max_iter": cap, "ipopt.tol": st.tol_du,
+            "ipopt.constr_viol_tol": st.tol, "ipopt.acceptable_tol": 10 * st.tol_du,
+            "ipopt.acceptable_iter": 2,
             "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-3,
             "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6,
             "ipopt.mu_strategy": "adaptive", "error_on_fail": False}
     if st.solver == "fatrop":
         return "fatrop", {
             **common, "structure_detection": "auto", "equality": ocp.equality,
-            "fatrop": {"print_level": 0, "max_iter": st.max_iter, "tol": st.tol,
+            "fatrop": {"print_level": 0, "max_iter": cap, "tol": st.tol_du,
                        "mu_init": 1e-2}, "error_on_fail": False}
-    raise ValueError(f"unknown solver {st.solver!r}")
+    raise ValueError(f"unknown solver {st.solver!r}")  # unreachable: settings are validated
 
 
 class NMPC:
@@ -66,11 +123,12 @@ class NMPC:
         The yacht model; the prediction uses its smooth variant (B-spline tables, smooth
         saturations) unless ``prediction_model`` is given.
     settings
-        :class:`NMPCSettings` or a mapping validated into it.
+        :class:`NMPCSettings` or a mapping validated into it (a bad mapping raises
+        :class:`~sailnav.errors.ConfigError`).
     margin_fn
-        Controllability margins ``g(x, u, w, sign) -> (n_m,)`` (>= 0 wanted). Default: built
-        from :mod:`sailnav.analysis.margins` when ``settings.constraints`` switches any
-        family on.
+        Controllability margins ``g(x, u, w, sign) -> (n_m,)`` (>= 0 wanted, ``sign`` the
+        stage's ``[s_v, s_r]``). Default: built from :mod:`sailnav.analysis.margins` when
+        ``settings.constraints`` switches any family on.
     prediction_model
         Override of the prediction model.
 
@@ -78,6 +136,9 @@ class NMPC:
     ----------
     n_steps, n_failed
         Steps taken and solves that failed (fallback applied) since the last reset.
+    build_mode
+        ``"interpreted"``, ``"compiled"``, ``"compiled (cached)"`` or why compilation was
+        not used.
     """
 
     def __init__(self, model: YachtModel, settings: NMPCSettings | dict | None = None,
@@ -86,43 +147,101 @@ class NMPC:
         self.settings = parse_nmpc_settings(settings)
         self.model = model
         self.prediction_model = prediction_model or model.smooth_variant
+        # Rows (within a stage's margins) of the families that depend on the state only, and
+        # of the sign-locked ones; known when the margins are built from the settings.
+        self._state_rows: list[int] = []
+        self._sign_rows: dict[int, int] = {}
         if margin_fn is None and self.settings.aware:
-            from sailnav.control.constraints import controllability_margins
+            from sailnav.control.constraints import controllability_margins, enabled_families
 
-            margin_fn = controllability_margins(self.prediction_model,
-                                                self.settings.constraints)
+            c = self.settings.constraints
+            margin_fn = controllability_margins(self.prediction_model, c)
+            fams = enabled_families(c)
+            self._state_rows = [i for i, f in enumerate(fams) if f != "surge"]
+            if c.form == "sign_locked":
+                self._sign_rows = {i: ("sway", "yaw_rate").index(f)
+                                   for i, f in enumerate(fams) if f in ("sway", "yaw_rate")}
         self.margin_fn = margin_fn
+        self._margin_map = (margin_fn.map(self.settings.horizon + 1)
+                            if margin_fn is not None else None)
         self.ocp = build_ocp(self.prediction_model, self.settings, margin_fn)
-        plugin, opts = _solver_options(self.settings, self.ocp)
+        plugin, opts = solver_options(self.settings, self.ocp)
+        library = None
+        hess = None
         if self.settings.jit:
-            self.solver, self.build_mode = compiled_nlpsol("nmpc", plugin, self.ocp.nlp, opts)
+            library, self.build_mode = compiled_library("nmpc", plugin, self.ocp.nlp, opts)
+            if "hess_lag" in opts:
+                hess, _ = compiled_function(opts["hess_lag"].expand())
         else:
-            self.solver = ca.nlpsol("nmpc", plugin, self.ocp.nlp, {**opts, "expand": True})
             self.build_mode = "interpreted"
+            if "hess_lag" in opts:
+                hess = opts["hess_lag"].expand()
+        if hess is not None:
+            opts["hess_lag"] = hess
+        self.solver = self._make_solver(plugin, opts, library)
+        # The real-time iteration starts (and restarts after a failure) from a full solve.
+        self._init_solver = self.solver
+        if self.settings.solver == "rti":
+            plugin, opts_full = solver_options(self.settings, self.ocp, full=True)
+            if hess is not None:
+                opts_full["hess_lag"] = hess
+            self._init_solver = self._make_solver(plugin, opts_full, library)
+        self._last_solver = self.solver
         self.dt = self.settings.dt
         n = self.settings.horizon
         self._phi1 = stage_dynamics(self.prediction_model, self.dt, self.settings.rk4_steps)
         self._phi = self._phi1.mapaccum(n)
-        self._margins_traj = margin_fn.map(n) if margin_fn is not None else None
         self.reset()
+
+    def _make_solver(self, plugin: str, opts: dict, library: object) -> ca.Function:
+        if library is not None:
+            solver, mode = compiled_nlpsol("nmpc", plugin, self.ocp.nlp, opts,
+                                           library=library)
+            if mode.startswith("interpreted"):
+                self.build_mode = mode
+            return solver
+        return ca.nlpsol("nmpc", plugin, self.ocp.nlp, {**opts, "expand": True})
 
     # ----------------------------------------------------------------- state
     def reset(self) -> None:
-        """Forget the warm start, the plan and the counters."""
-        self._w = None
-        self._lam_x = None
-        self._lam_g = None
+        """Forget the warm start, the plan, the sign schedule and the counters."""
+        self._w: np.ndarray | None = None
+        self._lam_x: np.ndarray | None = None
+        self._lam_g: np.ndarray | None = None
+        self._pred: np.ndarray | None = None
         self._plan_u: np.ndarray | None = None
         self._plan_age = 0
+        self._n_consecutive_failed = 0
         self._u_prev = np.array([0.0, 0.5])
-        self._sign = np.ones(2)
+        self._sign_meas = np.ones(2)
+        self._sign_end = np.ones(2)
+        self._schedule: np.ndarray | None = None
         self.n_steps = 0
         self.n_failed = 0
+
+    def set_previous_input(self, u: np.ndarray) -> None:
+        """The input applied before the first step (enters the input-rate penalty)."""
+        self._u_prev = np.asarray(u, dtype=float).ravel()[:NU].copy()
+
+    @property
+    def horizon(self) -> int:
+        """Number of shooting intervals N."""
+        return self.settings.horizon
 
     @property
     def horizon_times(self) -> np.ndarray:
         """Offsets (s) of the N + 1 prediction nodes from the current time."""
         return self.dt * np.arange(self.settings.horizon + 1)
+
+    @property
+    def nz(self) -> int:
+        """Augmented state size (states plus the previous input)."""
+        return NZ
+
+    @property
+    def nu(self) -> int:
+        """Number of optimised inputs."""
+        return NU
 
     # -------------------------------------------------------------- helpers
     def _reference(self, reference: ReferenceWindow | Callable | np.ndarray, t: float,
@@ -134,7 +253,7 @@ class NMPC:
             ref = reference.sample(t + self.horizon_times)
         else:
             ref = np.asarray(reference(t + self.horizon_times), dtype=float)
-        ref = ref.copy()
+        ref = np.array(ref, dtype=float).reshape(n + 1, 4)
         ref[:, 2] = np.unwrap(ref[:, 2])
         # Put the reference heading on the branch nearest the measured heading.
         ref[:, 2] += 2 * np.pi * np.round((psi - ref[0, 2]) / (2 * np.pi))
@@ -162,33 +281,112 @@ class NMPC:
             w[ocp.u_idx[k]] = z0[8:10]
         return w
 
-    def _lock_signs(self, x: np.ndarray) -> np.ndarray:
-        """Signs of ``[v, r]`` for the sign-locked constraints, with hysteresis.
+    def _signs(self, x: np.ndarray, ref: np.ndarray, wind: np.ndarray,
+               target: np.ndarray | None = None) -> np.ndarray:
+        """Signs ``[s_v, s_r]`` of the sign-locked constraints at stages 0..N, (2, N + 1).
 
-        A sign changes only when the measured value has the other sign by more than the
-        margin (``eps_v`` or ``eps_r``), so noise around zero does not flip the side the
-        prediction must stay on from one step to the next.
+        See :class:`~sailnav.control.settings.ConstraintSettings` (``sign_rule``).
         """
         c = self.settings.constraints
-        eps = np.array([c.eps_v, c.eps_r]) if c is not None else np.zeros(2)
-        val = np.array([x[5], x[7]])
-        flip = np.sign(val) * self._sign < 0
-        flip &= np.abs(val) > eps
-        self._sign = np.where(flip, -self._sign, self._sign)
-        return self._sign.copy()
+        n = self.settings.horizon
+        if c is None or c.form != "sign_locked":
+            return np.ones((2, n + 1))
+        eps = np.array([c.eps_v, c.eps_r])
+        meas = np.array([x[5], x[7]])
+        if c.sign_rule == "measured":
+            flip = (np.sign(meas) * self._sign_meas < 0) & (np.abs(meas) > eps)
+            self._sign_meas = np.where(flip, -self._sign_meas, self._sign_meas)
+            return np.tile(self._sign_meas[:, None], (1, n + 1))
+        if target is None:
+            target = ref[-1, :2]
+        self._sign_end = self._end_signs(x, ref, wind, target)
+        if self._schedule is None:
+            sched = np.tile(np.where(np.abs(meas) > eps, np.sign(meas),
+                                     self._sign_end)[:, None], (1, n + 1))
+            sched[:, -1] = self._sign_end
+        else:
+            sched = np.column_stack([self._schedule[:, 1:], self._sign_end])
+            if self._pred is not None:
+                # A stage whose previous prediction is clearly on the other side (it paid
+                # slack to get there) adopts that side; not a stage whose row was off.
+                vals = self._pred[1:n + 1][:, [5, 7]].T
+                was_on = self._schedule[:, 1:] == self._schedule[:, :-1]
+                flip = ((np.sign(vals) * sched[:, :-1] < 0) & (np.abs(vals) > eps[:, None])
+                        & was_on)
+                sched[:, :-1] = np.where(flip, -sched[:, :-1], sched[:, :-1])
+        # Stage 0 is the measurement: it keeps the side it is clearly on.
+        flip0 = (np.sign(meas) * sched[:, 0] < 0) & (np.abs(meas) > eps)
+        sched[:, 0] = np.where(flip0, -sched[:, 0], sched[:, 0])
+        self._schedule = sched
+        return sched.copy()
 
-    def _fallback(self, x: np.ndarray) -> np.ndarray:
+    def _end_signs(self, x: np.ndarray, ref: np.ndarray, wind: np.ndarray,
+                   target: np.ndarray) -> np.ndarray:
+        """Signs the reference asks for at the last stage (with the dead band).
+
+        Sway: the leeway side of the reference's tack at the last node. Yaw rate: the turn
+        towards ``target`` (the reference one look-ahead time beyond the horizon) seen from
+        the predicted last state of the previous plan (the current state without a plan).
+        """
+        c = self.settings.constraints
+        band = np.deg2rad(c.sign_band_deg)
+        out = self._sign_end.copy()
+        wind_from = wind[-1, 1] - np.pi
+        side = np.sin(ref[-1, 2] - wind_from)
+        if abs(side) > np.sin(band):
+            out[0] = np.sign(side)
+        xe = self._pred[-1] if self._pred is not None else x
+        cphi = np.cos(xe[2])
+        xd = xe[4] * np.cos(xe[3]) - xe[5] * np.sin(xe[3]) * cphi
+        yd = xe[4] * np.sin(xe[3]) + xe[5] * np.cos(xe[3]) * cphi
+        course = np.arctan2(yd, xd) if np.hypot(xd, yd) > 1e-6 else xe[3]
+        bearing = np.arctan2(target[1] - xe[1], target[0] - xe[0])
+        sigma = np.angle(np.exp(1j * (bearing - course)))
+        if abs(sigma) > band:
+            out[1] = np.sign(sigma)
+        return out
+
+    def _lookahead(self, reference: object, t: float, ref: np.ndarray) -> np.ndarray:
+        """Reference position ``sign_lookahead`` seconds after the end of the horizon."""
+        c = self.settings.constraints
+        t_far = t + self.horizon_times[-1] + c.sign_lookahead
+        if hasattr(reference, "sample"):
+            return np.asarray(reference.sample([t_far]), dtype=float).reshape(-1)[:2]
+        if callable(reference):
+            return np.asarray(reference(np.array([t_far])), dtype=float).reshape(-1)[:2]
+        d = ref[-1, 3] * c.sign_lookahead
+        return ref[-1, :2] + d * np.array([np.cos(ref[-1, 2]), np.sin(ref[-1, 2])])
+
+    def _fallback(self) -> np.ndarray:
         if self._plan_u is not None:
             k = min(self._plan_age + 1, len(self._plan_u) - 1)
             self._plan_age += 1
             return self._plan_u[k].copy()
         return np.array([0.0, self._u_prev[1]])
 
+    def _warm_start(self, z0: np.ndarray, wind_h: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        ocp = self.ocp
+        n = self.settings.horizon
+        if self._w is None:
+            return (self._initial_guess(z0, wind_h), np.zeros(ocp.n_w), np.zeros(ocp.n_g))
+        w0 = self._w[ocp.shift_w]
+        lam_x0 = self._lam_x[ocp.shift_w]
+        lam_g0 = self._lam_g[ocp.shift_g]
+        w0[ocp.z_idx[0]] = z0
+        # The last stage has no successor to shift from: propagate the model.
+        w0[ocp.z_idx[n]] = np.asarray(self._phi1(
+            w0[ocp.z_idx[n - 1]], w0[ocp.u_idx[n - 1]], wind_h[-1])).ravel()
+        return w0, lam_x0, lam_g0
+
     # ----------------------------------------------------------------- step
     def step(self, x: np.ndarray, t: float, reference: ReferenceWindow | np.ndarray,
              wind: np.ndarray, wind_forecast: np.ndarray | None = None
              ) -> tuple[np.ndarray, StepInfo]:
         """Solve the OCP from state ``x`` at time ``t``; return the first input and details.
+
+        Never raises: on any failure the fallback input is returned with
+        ``info.success = False`` and ``info.fallback = True``.
 
         Parameters
         ----------
@@ -203,104 +401,144 @@ class NMPC:
         wind_forecast
             (N, 2) expected wind at the shooting nodes, used with ``settings.wind =
             "forecast"``.
+
+        Returns
+        -------
+        u, info
+            The input ``[delta_r, delta_s_bar]`` and a :class:`StepInfo`.
         """
         st, ocp = self.settings, self.ocp
         n = st.horizon
-        x = np.asarray(x, dtype=float).ravel()
         self.n_steps += 1
         t0 = time.perf_counter()
+        sign = np.ones((2, n + 1))
+        wind_h = gate = None
         try:
+            x = np.asarray(x, dtype=float).ravel()
+            if x.size != 8 or not np.all(np.isfinite(x)):
+                raise ValueError("the measured state is not a finite 8-vector")
             ref = self._reference(reference, t, x[3])
             wind_h = self._wind(wind, wind_forecast)
+            if not (np.all(np.isfinite(ref)) and np.all(np.isfinite(wind_h))):
+                raise ValueError("reference or wind is not finite")
             z0 = np.r_[x, self._u_prev]
-            sign = self._lock_signs(x)
-            p = np.r_[z0, ref.ravel(), wind_h.ravel(), sign]
-            if self._w is None:
-                w0 = self._initial_guess(z0, wind_h)
-                lam_x0 = np.zeros(ocp.n_w)
-                lam_g0 = np.zeros(len(ocp.lbg))
-            else:
-                w0 = self._w[ocp.shift_w]
-                lam_x0 = self._lam_x[ocp.shift_w]
-                lam_g0 = self._lam_g[ocp.shift_g]
-                w0[ocp.z_idx[0]] = z0
-                # The last stage has no successor to shift from: propagate the model.
-                w0[ocp.z_idx[n]] = np.asarray(self._phi1(
-                    w0[ocp.z_idx[n - 1]], w0[ocp.u_idx[n - 1]], wind_h[-1])).ravel()
-            sol = self.solver(x0=w0, p=p, lbx=ocp.lbx, ubx=ocp.ubx, lbg=ocp.lbg, ubg=ocp.ubg,
-                              lam_x0=lam_x0, lam_g0=lam_g0)
-            stats = self._stats()
-            w = np.asarray(sol["x"]).ravel()
-            status = str(stats.get("return_status", "unknown"))
-            iters = int(stats.get("iter_count", 0))
-            ok = self._acceptable(stats, status, w, np.asarray(sol["g"]).ravel())
+            c = st.constraints
+            target = (self._lookahead(reference, t, ref) if c is not None
+                      and c.form == "sign_locked" and c.sign_rule == "receding" else None)
+            sign = self._signs(x, ref, wind_h, target)
+            p = np.r_[z0, ref.ravel(), wind_h.ravel(), sign.T.ravel()]
+            gate = self._gates(sign)
+            p = np.r_[p, gate.T.ravel()]
+            ok, status, iters, viol, w, sol, retried = self._solve(z0, wind_h, p)
         except Exception as exc:  # a solver must never stop the closed loop
-            ok, status, iters, w, sol = False, f"exception: {exc}", 0, None, None
-        solve_time = time.perf_counter() - t0
-        info = StepInfo(status=status, success=ok, iterations=iters, solve_time=solve_time)
+            ok, status, iters, viol, w, sol, retried = (False, f"exception: {exc}", 0, np.nan,
+                                                        None, None, False)
+        info = StepInfo(status=status, success=ok, iterations=iters)
+        info.extra.update(constraint_violation=float(viol), signs=sign, cold_retry=retried)
         if ok:
             self._w = w
             self._lam_x = np.asarray(sol["lam_x"]).ravel()
             self._lam_g = np.asarray(sol["lam_g"]).ravel()
+            self._n_consecutive_failed = 0
             plan_u = np.array([w[i] for i in ocp.u_idx])
             self._plan_u, self._plan_age = plan_u, 0
             u = plan_u[0].copy()
             pred = np.array([w[i][:8] for i in ocp.z_idx])
+            self._pred = pred
             info.cost = float(sol["f"])
-            slacks = np.concatenate([w[i] for i in ocp.s_idx]) if ocp.s_idx else np.zeros(0)
-            info.max_slack = float(slacks.max()) if slacks.size else 0.0
             info.predicted = pred
-            if self._margins_traj is not None:
-                up = np.vstack([plan_u[1:], plan_u[-1:]])
-                info.margins = np.asarray(self._margins_traj(
-                    pred[1:].T, up.T, self._wind(wind, wind_forecast).T,
-                    np.tile(sign[:, None], (1, n)))).T
+            info.extra["plan_u"] = plan_u
+            info.extra["terminal_slack"] = float(w[ocp.terminal_slack].max(initial=0.0))
+            if ocp.n_margins:
+                u_stage = np.vstack([plan_u, plan_u[-1:]])
+                info.margins = np.asarray(self._margin_map(
+                    pred.T, u_stage.T, np.vstack([wind_h, wind_h[-1:]]).T, sign)).T
+                active = gate.T > 0.5
+                info.extra["margin_active"] = active
+                slacks = np.array([w[s] for s in ocp.margin_slack])
+                info.max_slack = float(max(slacks[active].max(initial=0.0), 0.0))
         else:
             self.n_failed += 1
+            self._n_consecutive_failed += 1
             info.fallback = True
             info.status = f"failed ({status})"
-            u = self._fallback(x)
-            self._w = None  # a failed solution is no warm start
+            u = self._fallback()
+            # A failed solution is no warm start: the next step starts from the roll-out.
+            self._w = None
+            if self._pred is not None:  # the sign schedule stays aligned with time
+                self._pred = np.vstack([self._pred[1:], self._pred[-1:]])
         u = np.clip(u, [-st.delta_r_max, st.delta_s_bar_min],
                     [st.delta_r_max, st.delta_s_bar_max])
         self._u_prev = u
+        info.solve_time = time.perf_counter() - t0
         return u, info
 
-    _CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "SUCCESS", "success")
-    _CAPPED = ("Maximum_Iterations_Exceeded", "Maximum_CpuTime_Exceeded",
-               "Maximum_WallTime_Exceeded")
+    def _gates(self, sign: np.ndarray) -> np.ndarray:
+        """Which margin rows are on at each stage, (n_margins, N + 1) of 0/1.
 
-    def _acceptable(self, stats: dict, status: str, w: np.ndarray, g: np.ndarray) -> bool:
-        """Converged, or stopped by the real-time cap at a point that satisfies the model.
-
-        An iterate stopped by the iteration cap is used when its constraint violation is
-        below ``1e-3`` (the dynamics are met to that accuracy): the usual real-time
-        compromise. Anything else (infeasible, diverged, non-finite) is a failure.
+        At stage 0 the state is the measurement, so the families that depend on the state
+        only are not constraints there (the surge family depends on the first input and
+        stays). Where the sign schedule changes (a planned reversal of ``v`` or ``r``), the
+        row of the first stage with the new sign is off: the reversal gets two intervals.
         """
-        if not np.all(np.isfinite(w)):
-            return False
-        if "success" in stats:
-            if bool(stats["success"]):
-                return True
-        elif status in self._CONVERGED:
-            return True
-        if status in self._CAPPED or self.settings.solver == "rti":
-            viol = np.maximum(self.ocp.lbg - g, g - self.ocp.ubg)
-            return bool(np.all(np.isfinite(g)) and viol.max(initial=0.0) < 1e-3)
-        return False
+        n = self.settings.horizon
+        gate = np.ones((self.ocp.n_margins, n + 1))
+        if not self.ocp.n_margins:
+            return gate
+        gate[self._state_rows, 0] = 0.0
+        for i, j in self._sign_rows.items():
+            gate[i, np.nonzero(sign[j, 1:] != sign[j, :-1])[0] + 1] = 0.0
+        return gate
+
+    def _solve(self, z0: np.ndarray, wind_h: np.ndarray, p: np.ndarray) -> tuple:
+        """One solve from the warm start; if it fails, one retry from a cold start."""
+        ocp = self.ocp
+        retried = False
+        iters = 0
+        while True:
+            cold = self._w is None
+            w0, lam_x0, lam_g0 = self._warm_start(z0, wind_h)
+            self._last_solver = self._init_solver if cold else self.solver
+            sol = self._last_solver(x0=w0, p=p, lbx=ocp.lbx, ubx=ocp.ubx, lbg=ocp.lbg,
+                                    ubg=ocp.ubg, lam_x0=lam_x0, lam_g0=lam_g0)
+            stats = self._stats()
+            w = np.asarray(sol["x"]).ravel()
+            g = np.asarray(sol["g"]).ravel()
+            status = _status_name(stats.get("return_status", "unknown"))
+            iters += int(stats.get("iter_count", 0))
+            ok, viol = self._acceptable(stats, status, w, g, warm=not cold)
+            if ok or cold:
+                return ok, status, iters, viol, w, sol, retried
+            self._w = None  # the retry starts from the model's roll-out
+            retried = True
+
+    def _acceptable(self, stats: dict, status: str, w: np.ndarray, g: np.ndarray,
+                    warm: bool = True) -> tuple[bool, float]:
+        """Converged, or stopped early at a point that satisfies the constraints.
+
+        An iterate stopped by the iteration cap (or a stalled step, or a real-time
+        iteration) is applied when every constraint holds to ``settings.accept_tol`` (the
+        dynamics are then met to that accuracy): the usual real-time compromise. Anything
+        else (infeasible, diverged, non-finite) is a failure.
+
+        Returns
+        -------
+        ok, violation
+            Whether to apply the solution, and its largest constraint violation.
+        """
+        ocp = self.ocp
+        if not (np.all(np.isfinite(w)) and np.all(np.isfinite(g))):
+            return False, float("nan")
+        viol = float(np.maximum(ocp.lbg - g, g - ocp.ubg).max(initial=0.0))
+        viol = max(viol, float(np.maximum(ocp.lbx - w, w - ocp.ubx).max(initial=0.0)))
+        if bool(stats.get("success", False)):
+            return True, viol
+        if self.settings.solver == "rti" and warm:
+            return viol <= self.settings.rti_accept_tol, viol
+        return bool(status in _EARLY_STOP and viol <= self.settings.accept_tol), viol
 
     def _stats(self) -> dict:
         try:
-            return dict(self.solver.stats())
+            return dict(self._last_solver.stats())
         except Exception:  # stats() has been seen to raise on some sqpmethod exits
             return {"success": False, "return_status": "stats unavailable"}
-
-    @property
-    def nz(self) -> int:
-        """Augmented state size (states plus the previous input)."""
-        return NZ
-
-    @property
-    def nu(self) -> int:
-        """Number of optimised inputs."""
-        return NU

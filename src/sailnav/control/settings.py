@@ -1,26 +1,39 @@
 """NMPC settings: validated data (a scenario file's ``[controller]`` table).
 
-Every field has a documented default; unknown keys, negative weights, a horizon below 1,
-an unknown solver or input bounds that exclude every input are rejected at construction
-with a :class:`~sailnav.errors.ConfigError` naming the key and the allowed range.
+Every field has a documented default (the reasons are in ``docs/nmpc.md``); unknown keys,
+negative weights, a horizon below 1, an unknown solver or input bounds that exclude every
+input are rejected at construction with a :class:`~sailnav.errors.ConfigError` naming the
+key and the allowed range.
 """
 
 from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
 from sailnav.errors import ConfigError, validate_mapping
 
-__all__ = ["SOLVERS", "ConstraintSettings", "NMPCSettings", "Weights", "parse_nmpc_settings"]
+__all__ = ["MAX_ITER", "QPSOLS", "SOLVERS", "ConstraintSettings", "NMPCSettings", "Weights",
+           "parse_nmpc_settings"]
 
 SOLVERS = ("sqpmethod", "fatrop", "ipopt", "rti")
-"""``sqpmethod`` (qrqp QPs, Gauss-Newton Hessian), ``fatrop`` (structure-exploiting interior
-point), ``ipopt`` (MUMPS), ``rti`` (one Gauss-Newton SQP iteration per step)."""
+"""``sqpmethod`` (SQP, exact Hessian convexified by eigenvalue clipping, QPs by ``qpsol``),
+``fatrop`` (structure-exploiting interior point), ``ipopt`` (interior point, MUMPS), ``rti``
+(real-time iteration: one full SQP step per sampling time)."""
+QPSOLS = ("piqp", "qrqp", "hpipm", "osqp")
+"""QP solvers of ``sqpmethod`` and ``rti``: ``piqp`` (proximal interior point, sparse),
+``qrqp`` (active set, sparse QR: fastest when the active set settles, a rare hard QP takes
+100+ ms), ``hpipm`` (Riccati interior point on the detected stage structure), ``osqp``
+(ADMM; slow to high accuracy)."""
+
+MAX_ITER = {"sqpmethod": 10, "rti": 10, "ipopt": 50, "fatrop": 50}
+"""Default iteration caps: an SQP iteration is expensive and converges in 1-3 from the
+shifted warm start; the interior-point solvers take many cheap ones."""
 
 NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+Family = Literal["sway", "yaw_rate", "roll", "surge"]
 
 
 class _Strict(BaseModel):
@@ -30,8 +43,9 @@ class _Strict(BaseModel):
 class Weights(_Strict):
     """Diagonal tracking and input weights (the paper's Q and R).
 
-    Position errors in m, heading error in rad, speed error in m/s; inputs in rad.
-    The sheet is not penalised towards 0 (that drives the sail fully in); its rate is.
+    Position errors in m, heading error in rad, speed error in m/s; inputs in rad. The sheet
+    is not penalised towards 0 by default (that drives the sail fully in); its rate is.
+    ``terminal`` multiplies the tracking weights at the last node.
     """
 
     x: NonNeg = 1.0
@@ -55,27 +69,54 @@ class ConstraintSettings(_Strict):
     eps_v, eps_r
         Margins of ``|v| >= eps_v`` (m/s) and ``|r| >= eps_r`` (rad/s).
     form
-        How ``|v| >= eps_v`` (and ``|r|``) is posed: ``"sign_locked"`` (``s v >= eps`` with
-        ``s`` the sign of the measured value, fixed over the horizon: convex in v),
-        ``"squared"`` (``v^2 >= eps^2``, the smooth version of the paper's non-convex form)
-        or ``"abs"`` (the paper's ``|v| >= eps`` literally; non-smooth at 0).
+        How ``|v| >= eps_v`` (and ``|r|``) is posed: ``"sign_locked"`` (``s_k v_k >= eps``
+        with a sign ``s_k`` per stage chosen outside the solver, see ``sign_rule``: convex in
+        v), ``"squared"`` (``v^2 >= eps^2``, the smooth version of the paper's non-convex
+        form) or ``"abs"`` (the paper's ``|v| >= eps`` literally; non-smooth at 0).
+    sign_rule
+        How ``"sign_locked"`` picks the signs. ``"receding"``: a sign schedule over the
+        stages that recedes with the horizon (each step shifts it one stage and the newest
+        stage gets the sign the reference asks for: the turn towards the reference point at
+        the end of the horizon for ``r``, the reference's tack for ``v``), so that a sign
+        change enters at the far end of the horizon and is planned for.
+        ``"measured"``: the measured sign with hysteresis (changes only when the measured
+        value has the other sign by more than the margin), the same for every stage.
+    sign_lookahead
+        Look-ahead (s) of the receding rule's turn direction: the last stage turns towards
+        the reference this long after the end of the horizon, seen from the previous plan's
+        last predicted state.
+    sign_band_deg
+        Dead band (deg) of the receding rule: the turn direction changes only when the
+        reference point lies more than this off the course over ground, the tack only when
+        the reference heading is more than this off the wind axis.
     soft
         Slack variables (L1 + small L2 penalty) that keep every solve feasible; the largest
         slack is reported. ``False`` imposes hard constraints.
     slack_l1, slack_l2
-        Slack penalty weights.
+        Slack penalty weights (per unit of normalised margin and stage).
+    resistance
+        ``F_rh`` of the surge family: ``"table"`` (the model's hull-resistance table, the
+        force the dynamics use) or ``"cubic"`` (the paper's least-squares cubic of it).
+    scales
+        Normalisation overrides per family (defaults: ``eps_v``, ``eps_r``, 1 m/s for roll,
+        100 N for surge); each margin row is divided by its scale.
     """
 
     sway: bool = True
     yaw_rate: bool = True
     roll: bool = True
     surge: bool = True
-    eps_v: NonNeg = 0.01
-    eps_r: NonNeg = 0.002
+    eps_v: Pos = 0.005
+    eps_r: Pos = 0.002
     form: Literal["sign_locked", "squared", "abs"] = "sign_locked"
+    sign_rule: Literal["receding", "measured"] = "receding"
+    sign_band_deg: NonNeg = 0.5
+    sign_lookahead: NonNeg = 2.0
     soft: bool = True
     slack_l1: NonNeg = 100.0
     slack_l2: NonNeg = 10.0
+    resistance: Literal["table", "cubic"] = "table"
+    scales: dict[Family, Pos] = Field(default_factory=dict)
 
 
 class NMPCSettings(_Strict):
@@ -91,19 +132,37 @@ class NMPCSettings(_Strict):
         RK4 sub-steps per interval in the prediction model.
     solver
         One of :data:`SOLVERS`.
+    qpsol
+        QP solver of ``sqpmethod`` and ``rti`` (one of :data:`QPSOLS`).
     max_iter
-        Iteration cap per solve (real-time use).
+        Iteration cap per solve (real-time use); ``None``: the solver's default in
+        :data:`MAX_ITER` (``rti`` takes one iteration per step, its cap applies to the full
+        solves that (re)initialise it). An iterate stopped by the cap is applied when it
+        satisfies the constraints to ``accept_tol``.
     tol
-        Solver tolerance.
+        Primal tolerance: largest violation of the constraints (the shooting gaps in state
+        units) at convergence.
+    tol_du
+        Dual tolerance (the Lagrangian's gradient; ipopt and fatrop: their overall scaled
+        optimality error).
+    min_step
+        ``sqpmethod``: stop when the step's largest entry is below this (the iterate no
+        longer moves; its dual residual may still be above ``tol_du``, which converges only
+        linearly with a convexified Hessian). Applied when it satisfies ``accept_tol``.
+    accept_tol
+        Largest constraint violation of an iterate stopped early (iteration cap, stalled
+        line search) that is still applied rather than counted as a failure.
+    rti_accept_tol
+        The same for a real-time iteration (one full QP step whose shooting gaps are the
+        linearisation error); a worse one is replaced by a full solve in the same step.
     hessian
         ``"exact"`` Lagrangian Hessian (convexified by eigenvalue clipping in sqpmethod) or
         ``"gauss-newton"`` (the cost's constant Hessian; cheap but it ignores the curvature
         of the dynamics, which the sail's thrust maximum makes essential: it cycles on the
-        tracking problems here, see docs/nmpc.md).
+        tracking problems here, see ``docs/nmpc.md``).
     jit
-        Compile the prediction model (RK4 step and constraints) to C with the system compiler,
-        cached on disk by a hash of the problem; falls back to the interpreter when no
-        compiler is found.
+        Compile the NLP's functions to C with the system compiler, cached on disk by a hash
+        of the problem; falls back to the interpreter when no compiler is found.
     delta_r_max, delta_s_bar_min, delta_s_bar_max
         Input bounds (rad): ``|delta_r| <= delta_r_max``, sheet in ``[min, max]``.
     terminal_radius
@@ -120,9 +179,14 @@ class NMPCSettings(_Strict):
     horizon: Annotated[int, Field(ge=1, le=200)] = 10
     rk4_steps: Annotated[int, Field(ge=1, le=20)] = 1
     solver: Literal["sqpmethod", "fatrop", "ipopt", "rti"] = "sqpmethod"
-    max_iter: Annotated[int, Field(ge=1, le=1000)] = 25
-    tol: Pos = 1e-6
-    hessian: Literal["exact", "gauss-newton"] = "exact"
+    qpsol: Literal["piqp", "qrqp", "hpipm", "osqp"] = "piqp"
+    max_iter: Annotated[int, Field(ge=1, le=1000)] | None = None
+    tol: Pos = 1e-4
+    tol_du: Pos = 1e-3
+    min_step: Pos = 1e-4
+    accept_tol: Pos = 1e-3
+    rti_accept_tol: Pos = 5e-2
+    hessian: Literal["exact", "euler", "gauss-newton"] = "euler"
     jit: bool = False
     weights: Weights = Weights()
     delta_r_max: Annotated[float, Field(gt=0, le=1.5708)] = 1.0471975511965976
@@ -132,13 +196,20 @@ class NMPCSettings(_Strict):
     wind: Literal["hold", "forecast"] = "hold"
     constraints: ConstraintSettings | None = None
 
-    @model_validator(mode="after")
-    def _bounds(self) -> NMPCSettings:
-        if self.delta_s_bar_min >= self.delta_s_bar_max:
-            raise ValueError(f"delta_s_bar_min ({self.delta_s_bar_min}) must be below "
-                             f"delta_s_bar_max ({self.delta_s_bar_max}): the bounds exclude "
-                             "every sheet input")
-        return self
+    @field_validator("delta_s_bar_max")
+    @classmethod
+    def _sheet_bounds(cls, v: float, info: ValidationInfo) -> float:
+        lo = info.data.get("delta_s_bar_min")
+        if lo is not None and not v > lo:
+            raise ValueError(f"must be above delta_s_bar_min = {lo} (the allowed sheet range "
+                             f"[delta_s_bar_min, delta_s_bar_max] is empty: no input is "
+                             "admissible)")
+        return v
+
+    @property
+    def iteration_cap(self) -> int:
+        """``max_iter``, or the solver's default."""
+        return self.max_iter if self.max_iter is not None else MAX_ITER[self.solver]
 
     @property
     def aware(self) -> bool:
@@ -149,7 +220,13 @@ class NMPCSettings(_Strict):
 
 def parse_nmpc_settings(data: dict | NMPCSettings | None, source: str = "<settings>"
                         ) -> NMPCSettings:
-    """Validate a mapping (e.g. a TOML table) into :class:`NMPCSettings`."""
+    """Validate a mapping (e.g. a TOML table) into :class:`NMPCSettings`.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``source``, the key and what is allowed.
+    """
     if data is None:
         return NMPCSettings()
     if isinstance(data, NMPCSettings):

@@ -12,6 +12,9 @@ figures are measured on the first N seeds (the same runs as the full study's fir
 extrapolated: ``T_600 = (time to the first finished run) + 599 / (steady completion rate)``,
 the rate taken from the completion times of the run records after the first.
 
+"Workers busy" is the summed run time over (workers x wall): the executor's own overhead,
+independent of how fast the runs themselves are (which varies with the machine's other load).
+
 Also prints the headline: paired differences in final distance and in time in the
 low-controllability zone (aware - baseline, aware - los, baseline - los), 95 % bootstrap
 intervals.
@@ -50,9 +53,11 @@ def _measure(label: str, study, out: Path, n_seeds: int, workers: int, **kw) -> 
     est = first + (FULL_RUNS - 1) / rate
     per_core = rate * 60.0 / workers
     el = res.runs_table()
+    recs = [json.loads(p.read_text()) for p in (out / "runs").glob("*.json")]
+    busy = sum(r["elapsed"] for r in recs) / (workers * wall)
     print(f"[{label}] {n} runs in {wall:.1f} s wall (first run done after {first:.1f} s; "
           f"steady {rate * 60:.1f} runs/min = {per_core:.1f} runs/min/core on {workers} "
-          f"workers)")
+          f"workers); workers busy {100 * busy:.1f} % of the wall time")
     for c in study.controller_names:
         w = el[el.controller == c].wall_time
         print(f"    {c:9s} closed-loop wall per run: median {np.median(w):.2f} s, "
@@ -60,7 +65,7 @@ def _measure(label: str, study, out: Path, n_seeds: int, workers: int, **kw) -> 
     print(f"    -> 600 runs: {'measured' if n >= FULL_RUNS else 'extrapolated'} "
           f"{(wall if n >= FULL_RUNS else est) / 60:.1f} min (target <= 15 min)")
     return {"wall": wall, "rate": rate, "est": wall if n >= FULL_RUNS else est, "result": res,
-            "per_core": per_core}
+            "per_core": per_core, "busy": busy}
 
 
 def _same_records(a: Path, b: Path) -> str:
@@ -83,6 +88,8 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=20, help="first N seeds of the 200")
     ap.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
     ap.add_argument("--skip-dask", action="store_true")
+    ap.add_argument("--skip-local", action="store_true",
+                    help="only the Dask measurement (compare with an earlier local one)")
     ap.add_argument("--dask-first", action="store_true",
                     help="run the Dask measurement before the local pool (order effects)")
     ap.add_argument("--out", default=None, help="keep the outputs here (default: temp)")
@@ -122,6 +129,8 @@ def main() -> None:
 
     if args.skip_dask:
         local = run_local()
+    elif args.skip_local:
+        local = run_dask()  # the headline below comes from the Dask run then
     else:
         if args.dask_first:
             dask = run_dask()
@@ -131,7 +140,8 @@ def main() -> None:
             dask = run_dask()
         ratio = dask["est"] / local["est"]
         print(f"Dask / local pool, 600-run time: {ratio:.3f} (target <= 1.15); "
-              f"measured wall ratio {dask['wall'] / local['wall']:.3f}")
+              f"measured wall ratio {dask['wall'] / local['wall']:.3f}; executor efficiency "
+              f"(busy fraction) ratio {dask['busy'] / local['busy']:.3f}")
         same = _same_records(base / "local", base / "dask")
         print(f"identical records (timing metrics aside), local vs Dask: {same}")
     res = local["result"]
@@ -147,8 +157,9 @@ def main() -> None:
     if args.out is None:
         shutil.rmtree(base, ignore_errors=True)
     else:
-        res.write(base / "local")
-        res.plot(base / "local" / "figures")
+        folder = base / ("dask" if args.skip_local else "local")
+        res.write(folder)
+        res.plot(folder / "figures")
         print(f"outputs in {base}")
 
 

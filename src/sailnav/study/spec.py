@@ -396,8 +396,8 @@ def _model_at(model: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
         if cur is None or not isinstance(part, str):
             continue
         field = cur.model_fields.get(part)
-        if field is None:
-            return None
+        if field is None:  # a union tag (e.g. 'ScenarioEntry') in the error location
+            continue
         cur = _first_model(field.annotation)
     return cur
 

@@ -124,3 +124,24 @@ def test_animation_writes_a_gif(tmp_path, side_run):
     with Image.open(path) as im:
         assert im.n_frames >= 3
     assert not list(tmp_path.glob(".*"))
+
+
+def test_reference_switching_flags_and_window():
+    from sailnav.control.base import ReferenceWindow
+
+    t = np.arange(0.0, 10.0, 0.2)
+    vals = np.zeros((t.size, 4))
+    sw = (t > 4.0) & (t < 5.0)
+    ref = ReferenceWindow(t, vals, switching=sw)
+    near = ref.switching_near(np.array([2.0, 3.5, 4.4, 6.2]), pad=1.0)
+    assert near.tolist() == [False, True, True, False]
+    assert not ReferenceWindow(t, vals).switching_near(t).any()
+
+
+def test_aware_controller_follows_a_planned_tack():
+    """With the margins suspended around the plan's tack, the aware NMPC tacks with it."""
+    sc = load_scenario(scenario_path("tacking_deterministic")).with_changes(
+        duration=32.0, controller={"kind": "aware", "nmpc": {"jit": False}})
+    res = run(sc)
+    assert res.metrics["n_tacks"] >= 1
+    assert res.metrics["rmse_path"] < 3.0

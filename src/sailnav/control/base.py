@@ -34,10 +34,14 @@ class ReferenceWindow:
     values
         Shape (len(t), 4): ``x, y, psi, speed`` (see :data:`REFERENCE_FIELDS`). Headings are
         unwrapped along time before interpolation.
+    switching
+        Optional flags, one per sample: the reference is in a planned tack switch there
+        (the planner's deliberate passage through the wind).
     """
 
     t: np.ndarray
     values: np.ndarray
+    switching: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t, dtype=float)
@@ -45,6 +49,17 @@ class ReferenceWindow:
         v[:, 2] = np.unwrap(v[:, 2])
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "values", v)
+        if self.switching is not None:
+            sw = np.asarray(self.switching, dtype=bool).reshape(len(t))
+            object.__setattr__(self, "switching", sw)
+
+    def switching_near(self, times: np.ndarray, pad: float = 0.0) -> np.ndarray:
+        """Whether a planned switch is within ``pad`` seconds of each of ``times``."""
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        if self.switching is None or not self.switching.any():
+            return np.zeros(times.shape, dtype=bool)
+        ts = self.t[self.switching]
+        return np.min(np.abs(times[:, None] - ts[None, :]), axis=1) <= pad + 1e-9
 
     def sample(self, times: np.ndarray) -> np.ndarray:
         """Reference at ``times`` (held constant beyond the ends), shape (len(times), 4)."""

@@ -410,6 +410,7 @@ class NMPC:
         st, ocp = self.settings, self.ocp
         n = st.horizon
         self.n_steps += 1
+        self._tacking = False
         t0 = time.perf_counter()
         sign = np.ones((2, n + 1))
         wind_h = gate = None
@@ -428,13 +429,19 @@ class NMPC:
             sign = self._signs(x, ref, wind_h, target)
             p = np.r_[z0, ref.ravel(), wind_h.ravel(), sign.T.ravel()]
             gate = self._gates(sign)
+            if c is not None and c.during_tack == "suspend" and \
+                    hasattr(reference, "switching_near"):
+                tacking = reference.switching_near(t + self.horizon_times, c.tack_pad)
+                gate[:, tacking] = 0.0
+                self._tacking = bool(tacking.any())
             p = np.r_[p, gate.T.ravel()]
             ok, status, iters, viol, w, sol, retried = self._solve(z0, wind_h, p)
         except Exception as exc:  # a solver must never stop the closed loop
             ok, status, iters, viol, w, sol, retried = (False, f"exception: {exc}", 0, np.nan,
                                                         None, None, False)
         info = StepInfo(status=status, success=ok, iterations=iters)
-        info.extra.update(constraint_violation=float(viol), signs=sign, cold_retry=retried)
+        info.extra.update(constraint_violation=float(viol), signs=sign, cold_retry=retried,
+                          tack_suspended=self._tacking)
         if ok:
             self._w = w
             self._lam_x = np.asarray(sol["lam_x"]).ravel()

@@ -89,6 +89,14 @@ class ConstraintSettings(_Strict):
         Dead band (deg) of the receding rule: the turn direction changes only when the
         reference point lies more than this off the course over ground, the tack only when
         the reference heading is more than this off the wind axis.
+    during_tack
+        ``"suspend"`` (default): the margin rows are off at the nodes within ``tack_pad``
+        seconds of a planned tack switch of the reference (the planner's deliberate passage
+        through the wind, which no thrust can accompany: every family is violated head to
+        wind), so the controller can follow the plan's tacks; ``"keep"``: the paper's
+        constraints at every node (the controller then refuses to tack).
+    tack_pad
+        Seconds before and after a planned switch during which the rows are off.
     soft
         Slack variables (L1 + small L2 penalty) that keep every solve feasible; the largest
         slack is reported. ``False`` imposes hard constraints.
@@ -112,6 +120,8 @@ class ConstraintSettings(_Strict):
     sign_rule: Literal["receding", "measured"] = "receding"
     sign_band_deg: NonNeg = 0.5
     sign_lookahead: NonNeg = 2.0
+    during_tack: Literal["suspend", "keep"] = "suspend"
+    tack_pad: NonNeg = 1.0
     soft: bool = True
     slack_l1: NonNeg = 100.0
     slack_l2: NonNeg = 10.0

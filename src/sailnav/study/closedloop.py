@@ -25,7 +25,8 @@ __all__ = ["run"]
 
 
 def _reference_window(ref: object) -> ReferenceWindow:
-    return ReferenceWindow(ref.t, np.column_stack([ref.x, ref.y, ref.psi, ref.speed]))
+    return ReferenceWindow(ref.t, np.column_stack([ref.x, ref.y, ref.psi, ref.speed]),
+                           switching=ref.switching)
 
 
 def run(scenario: Scenario, seed: int | None = None, *,

@@ -95,6 +95,7 @@ class RunResult:
                      pred_margins: np.ndarray) -> RunResult:
         """Assemble the dataset, margins, events and metrics of a finished loop."""
         from sailnav.analysis.margins import Margins, MarginSettings
+        from sailnav.control.settings import ConstraintSettings
 
         t = np.append(np.asarray(records["t"], dtype=float), t_final)
         x = np.vstack([np.asarray(records["x"]).reshape(-1, 8), x_final])
@@ -111,8 +112,11 @@ class RunResult:
         names = model.outputs.name_out()
         aw = np.asarray(out[names.index("aw_angle")]).ravel()
         sail_angle = np.asarray(out[names.index("sail_angle")]).ravel()
-        c = scenario.controller.nmpc.constraints
-        ms = MarginSettings(eps_v=c.eps_v if c else 0.01, eps_r=c.eps_r if c else 0.002)
+        # One yardstick for every controller: the aware controller's margin parameters (its
+        # own, or the defaults for the others), with |v| and |r| as measured.
+        c = scenario.controller.nmpc.constraints or ConstraintSettings()
+        ms = MarginSettings(eps_v=c.eps_v, eps_r=c.eps_r, sway_form="abs", yaw_form="abs",
+                            resistance=c.resistance, scales=dict(c.scales))
         margins = Margins(model, ms).trajectory(x, u_pad, w_pad)
 
         def pad(a: np.ndarray, fill: float = np.nan) -> np.ndarray:

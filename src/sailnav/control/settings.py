@@ -161,7 +161,10 @@ class NMPCSettings(_Strict):
         linearly with a convexified Hessian). Applied when it satisfies ``accept_tol``.
     accept_tol
         Largest constraint violation of an iterate stopped early (iteration cap, stalled
-        line search) that is still applied rather than counted as a failure.
+        line search) that is still applied rather than counted as a failure. Default 0.02
+        (shooting gaps of 2 cm, 1 deg, 0.02 m/s over one interval): in the comparison case's
+        fast-turning wind the capped iterates of the baseline sit between 1e-3 and 1.5e-2, and
+        1e-3 counted a quarter of its steps as failures.
     rti_accept_tol
         The same for a real-time iteration (one full QP step whose shooting gaps are the
         linearisation error); a worse one is replaced by a full solve in the same step.
@@ -194,7 +197,7 @@ class NMPCSettings(_Strict):
     tol: Pos = 1e-4
     tol_du: Pos = 1e-3
     min_step: Pos = 1e-4
-    accept_tol: Pos = 1e-3
+    accept_tol: Pos = 2e-2
     rti_accept_tol: Pos = 5e-2
     hessian: Literal["exact", "euler", "gauss-newton"] = "euler"
     jit: bool = False

@@ -357,12 +357,25 @@ class NMPC:
         d = ref[-1, 3] * c.sign_lookahead
         return ref[-1, :2] + d * np.array([np.cos(ref[-1, 2]), np.sin(ref[-1, 2])])
 
-    def _fallback(self) -> np.ndarray:
-        if self._plan_u is not None:
-            k = min(self._plan_age + 1, len(self._plan_u) - 1)
+    def _fallback(self, x: np.ndarray | None = None,
+                  ref: np.ndarray | None = None) -> np.ndarray:
+        """Input when the solve failed.
+
+        The next input of the shifted previous plan while the plan lasts; after it (or
+        without one) a heading hold towards the reference heading (rudder ``-K`` times the
+        heading error, ``K = 1``, within the bounds) with the sheet held: holding the plan's
+        last rudder angle indefinitely would turn the boat in circles.
+        """
+        if self._plan_u is not None and self._plan_age + 1 < len(self._plan_u):
             self._plan_age += 1
-            return self._plan_u[k].copy()
-        return np.array([0.0, self._u_prev[1]])
+            return self._plan_u[self._plan_age].copy()
+        sheet = self._u_prev[1]
+        if x is None or ref is None or not np.all(np.isfinite(x)) or \
+                not np.all(np.isfinite(ref[0])):
+            return np.array([0.0, sheet])
+        err = float(np.arctan2(np.sin(x[3] - ref[0, 2]), np.cos(x[3] - ref[0, 2])))
+        rmax = self.settings.delta_r_max
+        return np.array([float(np.clip(-1.0 * err, -rmax, rmax)), sheet])
 
     def _warm_start(self, z0: np.ndarray, wind_h: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -414,11 +427,14 @@ class NMPC:
         t0 = time.perf_counter()
         sign = np.ones((2, n + 1))
         wind_h = gate = None
+        x_meas = ref_meas = None
         try:
             x = np.asarray(x, dtype=float).ravel()
+            x_meas = x
             if x.size != 8 or not np.all(np.isfinite(x)):
                 raise ValueError("the measured state is not a finite 8-vector")
             ref = self._reference(reference, t, x[3])
+            ref_meas = ref
             wind_h = self._wind(wind, wind_forecast)
             if not (np.all(np.isfinite(ref)) and np.all(np.isfinite(wind_h))):
                 raise ValueError("reference or wind is not finite")
@@ -469,7 +485,7 @@ class NMPC:
             self._n_consecutive_failed += 1
             info.fallback = True
             info.status = f"failed ({status})"
-            u = self._fallback()
+            u = self._fallback(x_meas, ref_meas)
             # A failed solution is no warm start: the next step starts from the roll-out.
             self._w = None
             if self._pred is not None:  # the sign schedule stays aligned with time

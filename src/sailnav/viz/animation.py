@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sailnav.io import atomic_path
+from sailnav.viz._mpl import pyplot
 
 if TYPE_CHECKING:
     from sailnav.study.result import RunResult
@@ -38,10 +39,7 @@ def animate_run(res: RunResult, path: str | Path, fps: int = 10, every: int = 1)
     fps, every
         Frames per second and the step stride between frames.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 
     from sailnav.viz.run_plots import trajectory_axes

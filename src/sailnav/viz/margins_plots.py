@@ -11,6 +11,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from sailnav.viz._mpl import pyplot
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
@@ -57,10 +59,7 @@ def plot_margins(trace: MarginTrace, families: Sequence[str] | None = None, *,
     matplotlib.figure.Figure
         The figure.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     from sailnav.analysis.margins import FAMILIES
 

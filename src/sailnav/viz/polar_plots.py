@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from sailnav.viz._mpl import pyplot
 from sailnav.viz.sim_plots import save_figure
 
 if TYPE_CHECKING:
@@ -19,10 +20,7 @@ __all__ = ["plot_polar"]
 
 def plot_polar(polar: Polar, path: str | Path | None = None) -> Figure:
     """Polar diagram (speed over TWA, both tacks mirrored) and, if known, heel and leeway."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     has_heel = polar.heel_deg is not None
     fig = plt.figure(figsize=(11 if has_heel else 6, 5.5), constrained_layout=True)

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from sailnav.viz._mpl import pyplot
 from sailnav.viz.sim_plots import save_figure
 
 if TYPE_CHECKING:
@@ -21,15 +22,6 @@ __all__ = ["plot_comparison", "plot_run", "trajectory_axes", "upwind_axes"]
 _LOW = 30.0
 
 
-def _plt():  # noqa: ANN202
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def trajectory_axes(ax: Axes, res: RunResult, label: str | None = None,
                     reference: bool = True, wind_arrows: bool = True, color: str | None = None
                     ) -> None:
@@ -40,7 +32,7 @@ def trajectory_axes(ax: Axes, res: RunResult, label: str | None = None,
     ax.plot(ds.y.values, ds.x.values, lw=1.8, color=color,
             label=label or f"{res.metrics.get('controller', '')} (seed {res.seed})")
     g = res.scenario["goal"]
-    ax.add_patch(_plt().Circle((g["y"], g["x"]), g["radius"], fill=False, color="tab:green"))
+    ax.add_patch(pyplot().Circle((g["y"], g["x"]), g["radius"], fill=False, color="tab:green"))
     ax.plot(g["y"], g["x"], "g*", ms=10)
     ax.plot(ds.y.values[0], ds.x.values[0], "ko", ms=4)
     if wind_arrows:
@@ -75,7 +67,7 @@ def upwind_axes(ax: Axes, runs: Sequence[RunResult], labels: Sequence[str] | Non
 def plot_run(res: RunResult, folder: str | Path | None = None,
              stem: str | None = None) -> dict[str, Figure]:
     """The four figures of a run: trajectory, inputs, upwind angle, margins."""
-    plt = _plt()
+    plt = pyplot()
     figs: dict[str, Figure] = {}
     ds = res.data
     t = ds.time.values
@@ -134,7 +126,7 @@ def plot_run(res: RunResult, folder: str | Path | None = None,
 def plot_comparison(runs: Sequence[RunResult], labels: Sequence[str],
                     path: str | Path | None = None) -> Figure:
     """The paper's comparison figure: (a) trajectories, (b) controllability comparison."""
-    plt = _plt()
+    plt = pyplot()
     fig, axs = plt.subplots(1, 2, figsize=(13, 5.5), constrained_layout=True)
     for i, (r, lab) in enumerate(zip(runs, labels, strict=True)):
         trajectory_axes(axs[0], r, label=f"{lab}: final distance "

@@ -7,6 +7,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from sailnav.viz._mpl import pyplot
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
@@ -29,10 +31,7 @@ def save_figure(fig: Figure, path: str | Path, vector: bool = True) -> None:
 
 def plot_simulation(res: SimResult, path: str | Path | None = None) -> Figure:
     """Plan view (East right, North up), heel and heading, speeds, and inputs with bounds."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, axs = plt.subplots(2, 2, figsize=(11, 8), constrained_layout=True)
     t, x = res.t, res.x

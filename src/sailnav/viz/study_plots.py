@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from sailnav.viz._mpl import pyplot
 from sailnav.viz.sim_plots import save_figure
 
 if TYPE_CHECKING:
@@ -24,17 +25,8 @@ if TYPE_CHECKING:
 __all__ = ["ecdf_axes", "plot_boxes", "plot_ecdf", "plot_fan", "plot_study"]
 
 
-def _plt():  # noqa: ANN202
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _colors(n: int) -> list:
-    cmap = _plt().get_cmap("tab10")
+    cmap = pyplot().get_cmap("tab10")
     return [cmap(i % 10) for i in range(n)]
 
 
@@ -62,7 +54,7 @@ def _goal(res: StudyResult, scenario: str) -> dict:
 
 def plot_ecdf(res: StudyResult, scenario: str, path: str | Path | None = None) -> Figure:
     """ECDFs of the final distance to the goal and of the arrival time, per controller."""
-    plt = _plt()
+    plt = pyplot()
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
     radius = _goal(res, scenario)["radius"]
     any_arrival = False
@@ -97,7 +89,7 @@ def plot_ecdf(res: StudyResult, scenario: str, path: str | Path | None = None) -
 
 def plot_boxes(res: StudyResult, scenario: str, path: str | Path | None = None) -> Figure:
     """Box plots of the path RMSE and of the time with |AWA| < 30 deg, per controller."""
-    plt = _plt()
+    plt = pyplot()
     fig, axs = plt.subplots(1, 2, figsize=(10, 4.2), constrained_layout=True)
     labels = res.controllers
     for ax, (m, ylabel) in zip(axs, (("rmse_path", "path RMSE (m)"),
@@ -119,7 +111,7 @@ def plot_boxes(res: StudyResult, scenario: str, path: str | Path | None = None) 
 def plot_fan(res: StudyResult, scenario: str, path: str | Path | None = None,
              max_runs: int = 200) -> Figure:
     """Plan view (East right, North up) of every realised path, one panel per controller."""
-    plt = _plt()
+    plt = pyplot()
     labels = res.controllers
     fig, axs = plt.subplots(1, len(labels), figsize=(4.6 * len(labels), 4.8),
                             constrained_layout=True, squeeze=False)
@@ -164,7 +156,7 @@ def plot_fan(res: StudyResult, scenario: str, path: str | Path | None = None,
 
 def plot_study(res: StudyResult, folder: str | Path | None = None) -> dict[str, Figure]:
     """Every study figure; saved as ``<scenario>_{ecdf,boxes,fan}.png/.svg`` in ``folder``."""
-    plt = _plt()
+    plt = pyplot()
     figs: dict[str, Figure] = {}
     for s in res.scenarios:
         figs[f"{s}_ecdf"] = plot_ecdf(res, s)

@@ -8,19 +8,11 @@ import time
 
 import casadi as ca
 import numpy as np
+from _timing import best_of
 
 from sailnav.analysis.derivation import derive
 from sailnav.analysis.margins import Margins
 from sailnav.analysis.report import build_report
-
-
-def best_of(fn, n=5):
-    times = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), float(np.median(times))
 
 
 def main():

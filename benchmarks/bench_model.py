@@ -7,19 +7,11 @@ evaluations per second (reported); the model's polar, one wind speed over 37 ang
 import time
 
 import numpy as np
+from _timing import best_of
 
 from sailnav.model.vpp import compute_polar
 from sailnav.model.yacht import YachtModel
 from sailnav.sim.simulate import Plant, simulate
-
-
-def best_of(fn, n=5):
-    times = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), float(np.median(times))
 
 
 def main():

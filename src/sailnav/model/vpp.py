@@ -32,7 +32,7 @@ class SteadyState(dict):
     """
 
 
-def _build_solver(model: YachtModel) -> tuple[ca.Function, int]:
+def _build_solver(model: YachtModel) -> ca.Function:
     z = ca.SX.sym("z", 6)  # u, v, phi, delta_r, psi, sheet
     par = ca.SX.sym("par", 2)  # tws, course
     su, sv, phi, dr, psi, sheet = (z[i] for i in range(6))
@@ -45,7 +45,7 @@ def _build_solver(model: YachtModel) -> tuple[ca.Function, int]:
     nlp = {"x": z, "p": par, "f": -speed2, "g": g}
     opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes",
             "ipopt.max_iter": 300, "ipopt.tol": 1e-10, "ipopt.acceptable_tol": 1e-8}
-    return ca.nlpsol("vpp", "ipopt", nlp, opts), 6
+    return ca.nlpsol("vpp", "ipopt", nlp, opts)
 
 
 def steady_state(model: YachtModel, tws: float, twa_deg: float,
@@ -64,7 +64,7 @@ def steady_state(model: YachtModel, tws: float, twa_deg: float,
     guess
         Initial guess ``[u, v, phi, delta_r, psi, sheet]``.
     """
-    solver = _solver if _solver is not None else _build_solver(model)[0]
+    solver = _solver if _solver is not None else _build_solver(model)
     twa = np.deg2rad(twa_deg)
     rmax = np.deg2rad(model.boat.rudder.max_angle_deg)
     lbx = [0.0, -5.0, -np.deg2rad(60), -rmax, twa - 0.5, 0.0]
@@ -104,7 +104,7 @@ def compute_polar(model: YachtModel | None = None, tws: float | np.ndarray = 4.0
     model = model if model is not None else YachtModel()
     twa = np.asarray(_DEFAULT_TWA if twa_deg is None else twa_deg, dtype=float)
     tws_arr = np.atleast_1d(np.asarray(tws, dtype=float))
-    solver, _ = _build_solver(model)
+    solver = _build_solver(model)
     speed = np.zeros((twa.size, tws_arr.size))
     heel = np.zeros_like(speed)
     leeway = np.zeros_like(speed)

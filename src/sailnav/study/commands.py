@@ -127,8 +127,10 @@ def reproduce(out: str | Path = "out/reproduce", n_seeds: int = 1, progress: boo
             spread = (f"{vals.mean():.3f} +- {vals.std(ddof=1):.3f} "
                       f"[{vals.min():.3f}, {vals.max():.3f}] (n={len(vals)})"
                       if len(vals) > 1 else "-")
-            paper = s.paper.final_distance if name == "comparison" and kind == "aware" \
-                else (24.59 if name == "comparison" else s.paper.rmse)
+            paper = s.paper.rmse
+            if name == "comparison":
+                paper = s.paper.final_distance if kind == "aware" \
+                    else s.paper.final_distance_baseline
             label = f"{name} ({kind})"
             what = "final distance" if name == "comparison" else "path RMSE"
             rows.append(f"| {label} | {what} {_fmt(paper, 3)} m | {_fmt(main.metrics[key])} m "
@@ -192,7 +194,9 @@ def demo(out: str | Path = "out/demo", progress: bool = True) -> dict[str, RunRe
                     out / "comparison")
     b, a = results["baseline"].metrics, results["aware"].metrics
     ratio = b["final_distance"] / max(a["final_distance"], 1e-9)
-    print(f"paper: aware 2.07 m vs baseline 24.59 m from the goal. Here: aware "
+    p = sc.paper
+    print(f"paper: aware {_fmt(p.final_distance, 2)} m vs baseline "
+          f"{_fmt(p.final_distance_baseline, 2)} m from the goal. Here: aware "
           f"{a['final_distance']:.2f} m vs baseline {b['final_distance']:.2f} m "
           f"(ratio {ratio:.1f}); figures in {out}/")
     return results

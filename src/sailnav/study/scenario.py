@@ -134,6 +134,7 @@ class PaperFigures(_Strict):
 
     rmse: NonNeg | None = None
     final_distance: NonNeg | None = None
+    final_distance_baseline: NonNeg | None = None
     final_point: tuple[Real, Real] | None = None
     note: str = ""
 

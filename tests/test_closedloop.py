@@ -5,6 +5,7 @@ import shutil
 import numpy as np
 import pytest
 
+from sailnav.control.base import ReferenceWindow
 from sailnav.errors import ConfigError
 from sailnav.study.closedloop import run
 from sailnav.study.commands import PAPER_CASES, scenario_path
@@ -145,3 +146,39 @@ def test_aware_controller_follows_a_planned_tack():
     res = run(sc)
     assert res.metrics["n_tacks"] >= 1
     assert res.metrics["rmse_path"] < 3.0
+
+
+def test_nearest_time_and_retimed_window_on_a_straight_line():
+    # A line East at 2 m/s: the nearest point of (x, 9) is at t = 4.5 s (closed form).
+    ref = ReferenceWindow.straight_line(np.zeros(2), np.pi / 2, 2.0, 20.0)
+    assert ref.nearest_time(np.array([1.3, 9.0]), around=4.0) == pytest.approx(4.5)
+    # Only the window around the guess is searched.
+    assert ref.nearest_time(np.array([0.0, 30.0]), around=4.0, ahead=4.0) == \
+        pytest.approx(8.0)
+    shifted = ref.retimed(1.5)
+    np.testing.assert_allclose(shifted.sample([2.0, 3.0]), ref.sample([3.5, 4.5]))
+
+
+def test_progress_timing_reads_the_reference_beside_the_boat(side_wind):
+    # The boat starts slower than the polar speed; with the clock it falls behind the
+    # reference point, with progress timing the recorded reference stays beside it.
+    res = run(side_wind.with_changes(controller={"kind": "baseline"},
+                                     planner={"timing": "progress"}))
+    d = res.data
+    lag = np.hypot(d.x - d.ref_x, d.y - d.ref_y).values[:-1]
+    assert lag.max() < 0.5
+    assert res.metrics["rmse_time"] > 2 * lag.max()
+
+
+def test_steady_start_is_an_equilibrium_on_the_course():
+    from sailnav.model.vpp import steady_sailing_state
+    from sailnav.study import cache
+
+    model = cache.plant_model("xiao_jouffroy_12m")
+    for course_deg in (90.0, -60.0):
+        x, u = steady_sailing_state(model, 4.0, np.pi, np.deg2rad(course_deg))
+        xdot = np.asarray(model.f(x, u, [4.0, np.pi], np.zeros(4))).ravel()
+        np.testing.assert_allclose(xdot[2:] / np.r_[1, 1, x[4], x[4], 1, 1], 0, atol=1e-7)
+        assert np.rad2deg(np.arctan2(xdot[1], xdot[0])) == pytest.approx(course_deg, abs=0.1)
+    with pytest.raises(RuntimeError, match="no steady sailing state"):
+        steady_sailing_state(model, 4.0, np.pi, 0.0)

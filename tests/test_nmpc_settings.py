@@ -70,3 +70,31 @@ def test_defaults_are_valid_and_documented():
     assert not off.aware
     assert parse_nmpc_settings({"solver": "ipopt"}).iteration_cap == MAX_ITER["ipopt"]
     assert parse_nmpc_settings({"max_iter": 3}).iteration_cap == 3
+    assert parse_nmpc_settings(None).cold_iteration_cap == 3 * MAX_ITER["sqpmethod"]
+    assert parse_nmpc_settings({"max_iter_cold": 7}).cold_iteration_cap == 7
+
+
+def test_cold_solves_get_the_cold_cap_and_the_line_search_its_steps():
+    from sailnav.control.nmpc import solver_options
+    from sailnav.control.ocp import build_ocp
+
+    st = parse_nmpc_settings({"max_iter": 4, "line_search_steps": 12})
+    ocp = build_ocp(model().smooth_variant, st)
+    _, warm = solver_options(st, ocp)
+    _, cold = solver_options(st, ocp, cold=True)
+    assert (warm["max_iter"], cold["max_iter"]) == (4, 12)
+    assert warm["max_iter_ls"] == cold["max_iter_ls"] == 12
+    rti = parse_nmpc_settings({"solver": "rti"})
+    assert solver_options(rti, ocp)[1]["max_iter_ls"] == 0  # one full step
+
+
+def test_margin_minima_keep_their_family_columns():
+    import numpy as np
+
+    from sailnav.study.closedloop import _margin_minima
+
+    m = np.array([[3.0, 1.0], [2.0, 5.0]])  # rows: stages; columns: roll, surge
+    out = _margin_minima(m, ("roll", "surge"))
+    np.testing.assert_array_equal(np.isnan(out), [True, True, False, False])
+    np.testing.assert_array_equal(out[2:], [2.0, 1.0])
+    assert np.isnan(_margin_minima(None, ())).all()

@@ -67,6 +67,31 @@ class ReferenceWindow:
         return np.column_stack([np.interp(times, self.t, self.values[:, j])
                                 for j in range(self.values.shape[1])])
 
+    def nearest_time(self, point: np.ndarray, around: float, behind: float = 2.0,
+                     ahead: float = 4.0) -> float:
+        """Time of the path point nearest ``point = (x, y)``, searched near ``around``.
+
+        Only the part of the path between ``around - behind`` and ``around + ahead`` (s) is
+        searched, so that a path that comes back near itself (a tack, a loop) does not make
+        the result jump to another leg. The segments between samples are searched exactly.
+        """
+        lo, hi = np.searchsorted(self.t, [around - behind, around + ahead])
+        lo, hi = max(int(lo) - 1, 0), min(int(hi) + 1, len(self.t))
+        if hi - lo < 2:
+            return float(np.clip(around, self.t[0], self.t[-1]))
+        a = self.values[lo:hi - 1, :2]
+        ab = self.values[lo + 1:hi, :2] - a
+        ap = np.asarray(point, dtype=float)[:2] - a
+        s = np.clip(np.einsum("ij,ij->i", ap, ab) / np.maximum(
+            np.einsum("ij,ij->i", ab, ab), 1e-12), 0.0, 1.0)
+        d2 = np.sum((ap - s[:, None] * ab) ** 2, axis=1)
+        j = int(np.argmin(d2))
+        return float(self.t[lo + j] + s[j] * (self.t[lo + j + 1] - self.t[lo + j]))
+
+    def retimed(self, offset: float) -> ReferenceWindow:
+        """The same path with its clock shifted: ``retimed(d).sample(t)`` is ``sample(t + d)``."""
+        return ReferenceWindow(self.t - offset, self.values, self.switching)
+
     @classmethod
     def straight_line(cls, start: np.ndarray, heading: float, speed: float,
                       t_end: float, dt: float = 0.2) -> ReferenceWindow:

@@ -58,8 +58,8 @@ def _status_name(status: object) -> str:
     return str(status)
 
 
-def solver_options(settings: NMPCSettings, ocp: OCP, full: bool = False
-                   ) -> tuple[str, dict]:
+def solver_options(settings: NMPCSettings, ocp: OCP, full: bool = False,
+                   cold: bool = False) -> tuple[str, dict]:
     """The ``nlpsol`` plugin and options for ``settings``.
 
     Parameters
@@ -70,6 +70,8 @@ def solver_options(settings: NMPCSettings, ocp: OCP, full: bool = False
         The built problem (for the Gauss-Newton Hessian and fatrop's equality flags).
     full
         For ``rti``: the options of the full SQP solve that initialises the iteration.
+    cold
+        The options of a solve from a cold start (``settings.cold_iteration_cap``).
 
     Returns
     -------
@@ -80,7 +82,7 @@ def solver_options(settings: NMPCSettings, ocp: OCP, full: bool = False
     common = {"print_time": False, "record_time": True, "calc_lam_p": False}
     custom = {"gauss-newton": (ocp.hess_gn, ocp.hess_gn_triu),
               "euler": (ocp.hess_euler, ocp.hess_euler_triu)}.get(st.hessian)
-    cap = st.iteration_cap
+    cap = st.cold_iteration_cap if cold else st.iteration_cap
     if st.solver in ("sqpmethod", "rti"):
         rti = st.solver == "rti" and not full
         # eigen-clip convexification; its eigen-solver needs more than the default iterations
@@ -95,7 +97,7 @@ def solver_options(settings: NMPCSettings, ocp: OCP, full: bool = False
             "min_step_size": st.min_step, "print_header": False, "print_iteration": False,
             "print_status": False, "error_on_fail": False,
             # the real-time iteration takes the full step
-            **({"max_iter_ls": 0} if rti else {})}
+            "max_iter_ls": 0 if rti else st.line_search_steps}
     if st.solver == "ipopt":
         hess = {"hess_lag": custom[1]} if custom is not None else {}
         return "ipopt", {
@@ -151,12 +153,16 @@ class NMPC:
         # of the sign-locked ones; known when the margins are built from the settings.
         self._state_rows: list[int] = []
         self._sign_rows: dict[int, int] = {}
+        self.families: tuple[str, ...] = ()
+        """The constraint families of the margin rows, in row order (empty: baseline or a
+        user-supplied ``margin_fn``)."""
         if margin_fn is None and self.settings.aware:
             from sailnav.control.constraints import controllability_margins, enabled_families
 
             c = self.settings.constraints
             margin_fn = controllability_margins(self.prediction_model, c)
             fams = enabled_families(c)
+            self.families = fams
             self._state_rows = [i for i, f in enumerate(fams) if f != "surge"]
             if c.form == "sign_locked":
                 self._sign_rows = {i: ("sway", "yaw_rate").index(f)
@@ -179,13 +185,12 @@ class NMPC:
         if hess is not None:
             opts["hess_lag"] = hess
         self.solver = self._make_solver(plugin, opts, library)
-        # The real-time iteration starts (and restarts after a failure) from a full solve.
-        self._init_solver = self.solver
-        if self.settings.solver == "rti":
-            plugin, opts_full = solver_options(self.settings, self.ocp, full=True)
-            if hess is not None:
-                opts_full["hess_lag"] = hess
-            self._init_solver = self._make_solver(plugin, opts_full, library)
+        # A cold start (the first step, a retry) gets a larger iteration cap; the real-time
+        # iteration starts (and restarts after a failure) from a full solve.
+        plugin, opts_cold = solver_options(self.settings, self.ocp, full=True, cold=True)
+        if hess is not None:
+            opts_cold["hess_lag"] = hess
+        self._init_solver = self._make_solver(plugin, opts_cold, library)
         self._last_solver = self.solver
         self.dt = self.settings.dt
         n = self.settings.horizon

@@ -229,8 +229,15 @@ def build_ocp(model: YachtModel, settings: NMPCSettings,
     q_diag = ca.DM([wt.x, wt.y, wt.psi, wt.speed])
     s_hi = inf if soft else 0.0
 
+    def angle(z: ca.MX) -> ca.MX:
+        """The angle compared with the reference's: course over ground or heading."""
+        if st.angle_term == "heading":
+            return z[3]
+        return z[3] + ca.atan(z[5] * ca.cos(z[2]) / ca.sqrt(z[4] ** 2 + st.leeway_speed**2))
+
     def track(z: ca.MX, k: int) -> ca.MX:
-        e = ca.vertcat(z[0] - ref[0, k], z[1] - ref[1, k], z[3] - ref[2, k], z[4] - ref[3, k])
+        e = ca.vertcat(z[0] - ref[0, k], z[1] - ref[1, k], angle(z) - ref[2, k],
+                       z[4] - ref[3, k])
         return ca.sum1(q_diag * e**2)
 
     def slack_cost(s: ca.MX) -> ca.MX:

@@ -149,6 +149,15 @@ class NMPCSettings(_Strict):
         :data:`MAX_ITER` (``rti`` takes one iteration per step, its cap applies to the full
         solves that (re)initialise it). An iterate stopped by the cap is applied when it
         satisfies the constraints to ``accept_tol``.
+    max_iter_cold
+        Iteration cap of a solve from a cold start (the first step, and the retry after a
+        failed warm-started solve); ``None``: three times the warm cap. Where the margins
+        cannot all be met, the optimum pays slack far from the roll-out guess and takes
+        10-20 SQP iterations to reach; with the warm cap every later step failed too.
+    line_search_steps
+        ``sqpmethod``: backtracking steps of the line search (CasADi's default is 3, after
+        which the full step is taken anyway; on the problems whose margins need slack that
+        let the shooting gaps grow to 10-40 and the solve diverge).
     tol
         Primal tolerance: largest violation of the constraints (the shooting gaps in state
         units) at convergence.
@@ -181,6 +190,15 @@ class NMPCSettings(_Strict):
     terminal_radius
         Terminal set X_f: the final predicted position within this distance (m, per axis)
         of the reference's final position (soft).
+    angle_term
+        What the reference angle is compared with: ``"course"`` (default: the course over
+        ground, heading plus leeway ``atan(v cos(phi) / sqrt(u^2 + u_0^2))`` with
+        ``u_0 = leeway_speed``; the planner's reference is a point-mass course, and holding
+        the heading on it makes the boat drift off the path by its leeway) or ``"heading"``
+        (the heading ``psi`` itself).
+    leeway_speed
+        ``u_0`` (m/s) of the regularised leeway angle: keeps it smooth and bounded when the
+        surge speed is small or negative (in a stalled tack).
     wind
         Wind over the horizon: ``"hold"`` (the measured value) or ``"forecast"`` (the wind
         model's expectation, when the closed loop provides one).
@@ -194,6 +212,8 @@ class NMPCSettings(_Strict):
     solver: Literal["sqpmethod", "fatrop", "ipopt", "rti"] = "sqpmethod"
     qpsol: Literal["piqp", "qrqp", "hpipm", "osqp"] = "piqp"
     max_iter: Annotated[int, Field(ge=1, le=1000)] | None = None
+    max_iter_cold: Annotated[int, Field(ge=1, le=1000)] | None = None
+    line_search_steps: Annotated[int, Field(ge=1, le=100)] = 10
     tol: Pos = 1e-4
     tol_du: Pos = 1e-3
     min_step: Pos = 1e-4
@@ -206,6 +226,8 @@ class NMPCSettings(_Strict):
     delta_s_bar_min: Annotated[float, Field(ge=0, le=1.5708)] = 0.0
     delta_s_bar_max: Annotated[float, Field(gt=0, le=1.5708)] = 1.5707963267948966
     terminal_radius: Pos = 5.0
+    angle_term: Literal["course", "heading"] = "course"
+    leeway_speed: Pos = 0.5
     wind: Literal["hold", "forecast"] = "hold"
     constraints: ConstraintSettings | None = None
 
@@ -223,6 +245,11 @@ class NMPCSettings(_Strict):
     def iteration_cap(self) -> int:
         """``max_iter``, or the solver's default."""
         return self.max_iter if self.max_iter is not None else MAX_ITER[self.solver]
+
+    @property
+    def cold_iteration_cap(self) -> int:
+        """``max_iter_cold``, or three times :attr:`iteration_cap`."""
+        return self.max_iter_cold if self.max_iter_cold is not None else 3 * self.iteration_cap
 
     @property
     def aware(self) -> bool:

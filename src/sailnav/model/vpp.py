@@ -20,7 +20,7 @@ import numpy as np
 from sailnav.model.polar import Polar
 from sailnav.model.yacht import YachtModel
 
-__all__ = ["SteadyState", "compute_polar", "steady_state", "trim"]
+__all__ = ["SteadyState", "compute_polar", "steady_sailing_state", "steady_state", "trim"]
 
 _DEFAULT_TWA = np.arange(0.0, 181.0, 5.0)
 
@@ -174,3 +174,48 @@ def trim(model: YachtModel, tws: float, alpha_tw: float, psi: float, sheet: floa
     return SteadyState(speed=float(np.hypot(su_, sv_)), u=su_, v=sv_, phi=phi_, psi=psi_,
                        delta_r=dr_, sheet=sheet, leeway=float(np.arctan2(sv_, su_)),
                        heel=phi_, success=ok, z=zs)
+
+
+def steady_sailing_state(model: YachtModel, tws: float, alpha_tw: float, course: float,
+                         x: float = 0.0, y: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The state of fastest steady sailing on ``course`` (rad) in a true wind.
+
+    The sheet of the fastest steady state at that true wind angle
+    (:func:`steady_state`, mirrored to the boat's tack), then the rudder, heel, leeway and
+    heading re-trimmed by :func:`trim` so that the course is held exactly on this tack (the
+    righting term is asymmetric).
+
+    Parameters
+    ----------
+    model
+        The yacht model.
+    tws, alpha_tw
+        True wind speed (m/s) and the direction it blows to (rad).
+    course
+        Course over ground (rad).
+    x, y
+        NED position (m).
+
+    Returns
+    -------
+    state, inputs
+        ``[x, y, phi, psi, u, v, p, r]`` with ``p = r = 0``, and the trimmed inputs
+        ``[delta_r, delta_s_bar]``.
+
+    Raises
+    ------
+    RuntimeError
+        When no steady state holds the course (in the no-go zone).
+    """
+    wind_from = alpha_tw - np.pi
+    rel = float(np.angle(np.exp(1j * (course - wind_from))))  # + : wind over port
+    side = 1.0 if rel >= 0 else -1.0
+    ss = steady_state(model, tws, float(np.rad2deg(abs(rel))))
+    guess = np.array([ss["u"], side * ss["v"], side * ss["phi"], side * ss["delta_r"]])
+    tr = trim(model, tws, alpha_tw, course - side * ss["leeway"], ss["sheet"],
+              course=course, guess=guess)
+    if not (ss["success"] and tr["success"]) or tr["u"] <= 0:
+        raise RuntimeError(f"no steady sailing state on course {np.rad2deg(course):.1f} deg "
+                           f"with the wind from {np.rad2deg(wind_from) % 360:.1f} deg")
+    state = np.array([x, y, tr["phi"], tr["psi"], tr["u"], tr["v"], 0.0, 0.0])
+    return state, np.array([tr["delta_r"], ss["sheet"]])

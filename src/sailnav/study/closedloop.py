@@ -15,10 +15,12 @@ from collections.abc import Callable
 import numpy as np
 
 from sailnav.control.base import ReferenceWindow
+from sailnav.errors import ConfigError
+from sailnav.model.vpp import steady_sailing_state
 from sailnav.planner import OnlinePlanner, rollout, tack_from_heading
 from sailnav.sim.simulate import Limits, Plant, Status
 from sailnav.study import cache
-from sailnav.study.result import RunResult
+from sailnav.study.result import MARGIN_NAMES, RunResult
 from sailnav.study.scenario import Scenario
 
 __all__ = ["run"]
@@ -27,6 +29,31 @@ __all__ = ["run"]
 def _reference_window(ref: object) -> ReferenceWindow:
     return ReferenceWindow(ref.t, np.column_stack([ref.x, ref.y, ref.psi, ref.speed]),
                            switching=ref.switching)
+
+
+def _margin_minima(margins: np.ndarray | None, families: tuple[str, ...]) -> np.ndarray:
+    """Smallest predicted margin of each of the four families (NaN: family off)."""
+    out = np.full(len(MARGIN_NAMES), np.nan)
+    if margins is not None and margins.size:
+        mins = np.min(np.asarray(margins), axis=0)
+        for j, f in enumerate(families[: len(mins)]):
+            out[MARGIN_NAMES.index(f)] = mins[j]
+    return out
+
+
+def _initial_state(sc: Scenario, model: object, wind: object) -> np.ndarray:
+    psi0 = np.deg2rad(sc.start.heading_deg)
+    if sc.start.steady:
+        w0 = wind.at(np.array([0.0]))
+        tws = float(np.ravel(w0.speed)[0])
+        try:
+            return steady_sailing_state(model, tws, float(np.ravel(w0.direction_to)[0]),
+                                        psi0, sc.start.x, sc.start.y)[0]
+        except RuntimeError as err:
+            raise ConfigError(f"{sc.source}: start.steady: {err}; give a course outside "
+                              "the no-go zone or set start.steady = false",
+                              source=sc.source) from err
+    return np.array([sc.start.x, sc.start.y, 0.0, psi0, sc.start.speed, 0.0, 0.0, 0.0])
 
 
 def run(scenario: Scenario, seed: int | None = None, *,
@@ -81,9 +108,11 @@ def run(scenario: Scenario, seed: int | None = None, *,
 
     plant = Plant(model, wind, disturbance=waves, dt=sc.sim.dt,
                   limits=Limits(max_heel_deg=sc.sim.max_heel_deg))
-    x = np.array([sc.start.x, sc.start.y, 0.0, psi0, sc.start.speed, 0.0, 0.0, 0.0])
+    x = _initial_state(sc, model, wind)
+    progress_t = 0.0
     meas = sc.measurement
     n_h = getattr(controller, "horizon", 10)
+    families = getattr(controller, "families", MARGIN_NAMES)
     rec: dict[str, list] = {k: [] for k in (
         "t", "x", "u", "wind", "wind_meas", "ref", "solve_time", "iterations", "success",
         "fallback", "max_slack", "cost", "pred_margin_min", "predicted")}
@@ -99,6 +128,9 @@ def run(scenario: Scenario, seed: int | None = None, *,
         if online is not None:
             ref_win = _reference_window(online.step(t, x[:2], w_meas[0], w_meas[1],
                                                     heading=x[3]))
+        elif sc.planner.timing == "progress":
+            progress_t = nominal_window.nearest_time(x[:2], progress_t + dtc)
+            ref_win = nominal_window.retimed(progress_t - t)
         else:
             ref_win = nominal_window
         forecast = None
@@ -125,9 +157,7 @@ def run(scenario: Scenario, seed: int | None = None, *,
             p_xy = np.asarray(info.predicted)[: n_h + 1, :2]
             pred[: len(p_xy)] = p_xy
         rec["predicted"].append(pred)
-        rec["pred_margin_min"].append(
-            np.min(info.margins, axis=0) if info.margins is not None and info.margins.size
-            else np.full(4, np.nan))
+        rec["pred_margin_min"].append(_margin_minima(info.margins, families))
         x_next, st, msg, t_stop = plant.advance(x, u, t, dtc)
         x = x_next
         if progress is not None:

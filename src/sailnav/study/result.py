@@ -13,7 +13,7 @@ import xarray as xr
 from sailnav.io import atomic_path, atomic_write_text, package_versions
 from sailnav.model.yacht import STATE_NAMES, YachtModel
 
-__all__ = ["LOW_CONTROLLABILITY_DEG", "RunResult", "path_distance"]
+__all__ = ["LOW_CONTROLLABILITY_DEG", "MARGIN_NAMES", "RunResult", "path_distance"]
 
 LOW_CONTROLLABILITY_DEG = 30.0
 """Half-width of the low-controllability zone around head to wind (the paper: +-30 deg)."""

@@ -46,12 +46,20 @@ class _Strict(BaseModel):
 
 
 class StartSpec(_Strict):
-    """Initial state: NED position (m), heading (deg clockwise from North), surge (m/s)."""
+    """Initial state: NED position (m), heading (deg clockwise from North), surge (m/s).
+
+    With ``steady = true`` the boat starts in the fastest steady sailing state of the model
+    whose course over ground is ``heading_deg`` in the wind at t = 0 (heel, leeway, surge
+    and heading from :func:`sailnav.model.vpp.steady_sailing_state`; ``speed`` is then
+    ignored). Otherwise it starts upright with the heading and surge given, no sway, no
+    rates.
+    """
 
     x: Real = 0.0
     y: Real = 0.0
     heading_deg: Real
     speed: Annotated[float, Field(ge=0, le=15)] = 2.0
+    steady: bool = False
 
 
 class GoalSpec(_Strict):
@@ -67,9 +75,17 @@ class PlannerSpec(_Strict):
 
     ``drift`` and ``volatility`` default to the scenario wind's (``"wind"``) when it is a
     stochastic-direction (``kind = "sde"``) wind, and to 0 otherwise.
+
+    ``timing`` (``mode = "rollout"``): how the controller's reference is read off the
+    rolled-out plan. ``"time"``: at the clock time (the plan's point-mass schedule, which a
+    boat that accelerates, tacks or luffs more slowly than its polar falls behind);
+    ``"progress"``: from the point of the path nearest the boat onwards, at the plan's
+    speed (path following: the reference neither runs away from a slow boat nor waits
+    behind a fast one).
     """
 
     mode: Literal["rollout", "online"] = "rollout"
+    timing: Literal["time", "progress"] = "time"
     r_max: Pos = 160.0
     tack_time: Pos = 6.0
     drift: Literal["wind"] | Real = "wind"

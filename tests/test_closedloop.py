@@ -182,3 +182,28 @@ def test_steady_start_is_an_equilibrium_on_the_course():
         assert np.rad2deg(np.arctan2(xdot[1], xdot[0])) == pytest.approx(course_deg, abs=0.1)
     with pytest.raises(RuntimeError, match="no steady sailing state"):
         steady_sailing_state(model, 4.0, np.pi, 0.0)
+
+
+def test_reference_rolled_out_in_the_forecast_wind_is_seed_independent():
+    # The planner's SDE wind: the realised-wind reference changes with the seed, the
+    # forecast one (the plan made at t = 0 in the drift's wind) does not.
+    sc = load_scenario(scenario_path("comparison")).with_changes(
+        duration=4.0, controller={"kind": "baseline", "nmpc": {"jit": False}},
+        planner={"reference_wind": "forecast"})
+    a, b = run(sc, 1), run(sc, 2)
+    np.testing.assert_array_equal(a.nominal, b.nominal)
+    real = sc.with_changes(planner={"reference_wind": "realised"})
+    assert not np.array_equal(run(real, 1).nominal, run(real, 2).nominal)
+
+
+def test_planner_reference_wind_turns_at_the_planners_drift():
+    from sailnav.study.closedloop import _reference_wind
+
+    sc = load_scenario(scenario_path("comparison"))
+    sc = sc.with_changes(wind={"drift": 0.0}, planner={"reference_wind": "planner",
+                                                       "drift": -0.1})
+    wind = sc.wind.build(np.random.default_rng(0), sc.duration + 10.0)
+    t = np.array([0.0, 10.0, 30.0])
+    ref = _reference_wind(sc, wind).at(t)
+    np.testing.assert_allclose(ref.direction_to, np.pi - 0.1 * t, atol=1e-12)
+    np.testing.assert_allclose(ref.speed, 4.0)

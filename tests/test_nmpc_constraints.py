@@ -7,6 +7,8 @@ sails straight (``r = 0``: the yaw-rate family violated). The aware NMPC keeps e
 margin of its prediction at or above minus the reported slack.
 """
 
+import functools
+
 import numpy as np
 import pytest
 from test_nmpc_support import beam_leg, closed_loop, model
@@ -92,6 +94,32 @@ def test_the_sign_schedule_recedes_with_the_horizon():
         assert same >= 0.8
         changes += int(cur[-1] != prev[-1])
     assert changes >= 1  # the boat turns towards the line, then back: the schedule flips
+
+
+@functools.lru_cache
+def _aware(turn_deg: float | None) -> NMPC:
+    return NMPC(model(), {"constraints": {"sway_turn_deg": turn_deg}})
+
+
+@pytest.mark.parametrize(("target_deg", "turn_deg", "expected"), [
+    (-45.0, 5.0, 1.0),    # bears away 20 deg: the hull sideslips to windward
+    (-45.0, None, -1.0),  # the rule off: always the leeway side
+    (-27.0, 5.0, -1.0),   # bears away 2 deg only: the leeway side
+    (-5.0, 5.0, -1.0),    # heads up 20 deg: the leeway side
+])
+def test_the_sway_sign_follows_a_bear_away(target_deg, turn_deg, expected):
+    # Heading -25 deg, wind from 95 deg: the wind is over starboard, leeway to port (v < 0).
+    ctrl = _aware(turn_deg)
+    n = ctrl.settings.horizon
+    psi = np.deg2rad(-25.0)
+    x = np.array([0.0, 0.0, 0.0, psi, 2.0, -0.02, 0.0, 0.0])
+    ref = np.tile([0.0, 0.0, psi, 2.0], (n + 1, 1))
+    wind = np.tile([4.0, np.deg2rad(95.0) + np.pi], (n, 1))
+    b = np.deg2rad(target_deg)
+    target = 20.0 * np.array([np.cos(b), np.sin(b)])
+    signs = ctrl._end_signs(x, ref, wind, target)
+    assert signs[0] == expected
+    assert signs[1] == np.sign(target_deg + 25.0)  # the turn towards the target
 
 
 def test_forms_and_rules_build_and_solve():

@@ -570,3 +570,16 @@ def test_build_rejects_a_non_positive_duration():
     spec = SDEWindSpec(speed=4.0, from_deg=0.0, sigma=0.1)
     with pytest.raises(ConfigError, match="'duration'"):
         spec.build(rng(), 0.0)
+
+
+def test_forecast_view_is_the_drift_line_of_the_sde_wind():
+    from sailnav.wind.base import ForecastView
+
+    sde = SDEDirectionWind(4.0, PI, 0.02, 0.05, rng=rng(3), duration=30.0)
+    view = ForecastView(sde, 0.0)
+    t = np.array([0.0, 5.0, 20.0])
+    np.testing.assert_allclose(view.at(t).direction_to, PI + 0.02 * t)  # closed form
+    np.testing.assert_allclose(view.at(t).speed, 4.0)
+    # the realisation itself wanders off the line (sigma sqrt(20) = 0.22 rad at 20 s)
+    assert abs(float(sde.at(20.0).direction_to) - (PI + 0.4)) > 1e-3
+    assert isinstance(view, Wind)

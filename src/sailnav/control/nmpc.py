@@ -329,9 +329,11 @@ class NMPC:
                    target: np.ndarray) -> np.ndarray:
         """Signs the reference asks for at the last stage (with the dead band).
 
-        Sway: the leeway side of the reference's tack at the last node. Yaw rate: the turn
-        towards ``target`` (the reference one look-ahead time beyond the horizon) seen from
-        the predicted last state of the previous plan (the current state without a plan).
+        Sway: the leeway side of the reference's tack at the last node, or the windward side
+        when the turn towards ``target`` bears away by more than ``sway_turn_deg``. Yaw
+        rate: the turn towards ``target`` (the reference one look-ahead time beyond the
+        horizon) seen from the predicted last state of the previous plan (the current state
+        without a plan).
         """
         c = self.settings.constraints
         band = np.deg2rad(c.sign_band_deg)
@@ -349,6 +351,11 @@ class NMPC:
         sigma = np.angle(np.exp(1j * (bearing - course)))
         if abs(sigma) > band:
             out[1] = np.sign(sigma)
+        # Bearing away (turning away from the wind) sideslips the hull to windward: a
+        # leeward sign would forbid the turn.
+        if c.sway_turn_deg is not None and abs(sigma) > np.deg2rad(c.sway_turn_deg) \
+                and np.sign(sigma) == np.sign(side):
+            out[0] = -np.sign(sigma)
         return out
 
     def _lookahead(self, reference: object, t: float, ref: np.ndarray) -> np.ndarray:

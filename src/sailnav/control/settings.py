@@ -89,6 +89,12 @@ class ConstraintSettings(_Strict):
         Dead band (deg) of the receding rule: the turn direction changes only when the
         reference point lies more than this off the course over ground, the tack only when
         the reference heading is more than this off the wind axis.
+    sway_turn_deg
+        Receding rule, sway: when the turn towards the reference bears away (turns the bow
+        away from the wind) by more than this (deg), the newest stage's sway sign is the
+        windward side: a turn sideslips the hull out of the turn, so bearing away reverses
+        the leeway, and the leeward sign would forbid the turn. ``None``: always the
+        leeway side of the reference's tack.
     during_tack
         ``"suspend"`` (default): the margin rows are off at the nodes within ``tack_pad``
         seconds of a planned tack switch of the reference (the planner's deliberate passage
@@ -120,6 +126,7 @@ class ConstraintSettings(_Strict):
     sign_rule: Literal["receding", "measured"] = "receding"
     sign_band_deg: NonNeg = 0.5
     sign_lookahead: NonNeg = 2.0
+    sway_turn_deg: NonNeg | None = 5.0
     during_tack: Literal["suspend", "keep"] = "suspend"
     tack_pad: NonNeg = 1.0
     soft: bool = True

@@ -22,6 +22,8 @@ from sailnav.sim.simulate import Limits, Plant, Status
 from sailnav.study import cache
 from sailnav.study.result import MARGIN_NAMES, RunResult
 from sailnav.study.scenario import Scenario
+from sailnav.wind.base import ForecastView
+from sailnav.wind.direction import ScriptedShiftWind
 
 __all__ = ["run"]
 
@@ -29,6 +31,20 @@ __all__ = ["run"]
 def _reference_window(ref: object) -> ReferenceWindow:
     return ReferenceWindow(ref.t, np.column_stack([ref.x, ref.y, ref.psi, ref.speed]),
                            switching=ref.switching)
+
+
+def _reference_wind(sc: Scenario, wind: object) -> object:
+    """The wind the nominal plan is rolled out in (``planner.reference_wind``)."""
+    kind = sc.planner.reference_wind
+    if kind == "realised":
+        return wind
+    if kind == "forecast":
+        return ForecastView(wind, 0.0)
+    w0 = wind.at(np.array([0.0]))
+    d0 = float(np.ravel(w0.direction_to)[0])
+    span = sc.duration + 10.0
+    drift = cache.planner_problem(sc)["drift"]
+    return ScriptedShiftWind(float(np.ravel(w0.speed)[0]), d0, d0 + drift * span, 0.0, span)
 
 
 def _margin_minima(margins: np.ndarray | None, families: tuple[str, ...]) -> np.ndarray:
@@ -92,12 +108,13 @@ def run(scenario: Scenario, seed: int | None = None, *,
     n_steps = int(round(sc.duration / dtc))
     start = np.array([sc.start.x, sc.start.y])
     goal = np.array([sc.goal.x, sc.goal.y])
-    # The nominal reference path: the plan rolled out open-loop in the realised wind.
-    # It starts on the tack the boat is on.
+    # The nominal reference path: the plan rolled out open-loop in the realised wind (or in
+    # the wind forecast at t = 0). It starts on the tack the boat is on.
     psi0 = np.deg2rad(sc.start.heading_deg)
     tack0 = int(tack_from_heading(psi0, float(np.ravel(wind.at(np.array([0.0]))
                                                        .direction_to)[0])))
-    nominal = rollout(plan, start, goal, wind, tack=tack0, dt=dtc,
+    ref_wind = _reference_wind(sc, wind)
+    nominal = rollout(plan, start, goal, ref_wind, tack=tack0, dt=dtc,
                       t_max=sc.duration + 20 * dtc, rule=sc.planner.rule,
                       switch_motion=sc.planner.switch_motion)
     nominal_window = _reference_window(nominal)

@@ -82,10 +82,19 @@ class PlannerSpec(_Strict):
     ``"progress"``: from the point of the path nearest the boat onwards, at the plan's
     speed (path following: the reference neither runs away from a slow boat nor waits
     behind a fast one).
+
+    ``reference_wind`` (``mode = "rollout"``): the wind the plan is rolled out in.
+    ``"realised"``: the wind that will blow (the reference then always respects the true
+    wind's no-go zone); ``"forecast"``: the wind expected at t = 0 (the planner's drift or
+    the scripted shift, no random part), i.e. a reference trajectory fixed before the run,
+    which the random part of the wind can turn into the no-go zone; ``"planner"``: the wind
+    the planner's model expects (the direction at t = 0 turning at the planner's
+    ``drift``), which differs from the true wind's when the two drifts differ.
     """
 
     mode: Literal["rollout", "online"] = "rollout"
     timing: Literal["time", "progress"] = "time"
+    reference_wind: Literal["realised", "forecast", "planner"] = "realised"
     r_max: Pos = 160.0
     tack_time: Pos = 6.0
     drift: Literal["wind"] | Real = "wind"

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = [
+    "ForecastView",
     "Wind",
     "WindSample",
     "direction_to_from_deg",
@@ -52,6 +53,26 @@ class Wind(Protocol):
         a predictable part returns the value at ``t0`` (persistence).
         """
         ...
+
+
+class ForecastView:
+    """The wind as forecast at ``t0``: ``at(t)`` is ``wind.forecast(t0, t)``.
+
+    What a plan made at ``t0`` expects (for the planner's SDE wind: the drift, none of the
+    Brownian part that follows; for a scripted shift: the script). Deterministic.
+    """
+
+    def __init__(self, wind: Wind, t0: float = 0.0):
+        self.wind = wind
+        self.t0 = float(t0)
+
+    def at(self, t: ArrayLike) -> WindSample:
+        """Forecast wind at time(s) ``t``."""
+        return self.wind.forecast(self.t0, t)
+
+    def forecast(self, t0: float, t: ArrayLike) -> WindSample:
+        """The forecast itself (it does not change with later information)."""
+        return self.wind.forecast(self.t0, t)
 
 
 def wrap_pi(angle: ArrayLike) -> np.ndarray:

@@ -172,3 +172,15 @@ def test_upwind_tacks_in_the_corridor_and_never_stays_head_to_wind(model, settin
     assert abs(aw[-1]) > 30.0
     assert surge.min() > 0.1
     assert rows[-1, 1] / rows[-1, 0] > 0.3  # upwind VMG, m/s
+
+
+def test_scenario_los_settings_reach_the_controller():
+    from sailnav.study import cache
+    from sailnav.study.commands import scenario_path
+    from sailnav.study.scenario import load_scenario
+
+    sc = load_scenario(scenario_path("comparison")).with_changes(
+        controller={"kind": "los", "los": {"line": "lookahead", "lookahead": 3.0}})
+    ctrl = cache.controller(sc)
+    assert ctrl.params.line == "lookahead" and ctrl.params.lookahead == 3.0
+    assert ctrl.horizon == 15 and not ctrl.wants_forecast and ctrl.families == ()

@@ -103,3 +103,9 @@ dtheta = 0.05
                    "tack_tme = 3\n[planner.grid]\ndr = 0.5\ndtheta = 0.05\n")
     with pytest.raises(ConfigError, match=r"bad\.toml: key 'tack_tme': unknown key"):
         PlannerProblem.from_toml(bad)
+
+
+def test_given_polar_source_needs_the_polar_passed():
+    problem = PlannerProblem.reference(g=1).with_changes(polar={"source": "given"})
+    with pytest.raises(ConfigError, match="polar.source"):
+        solve(problem)

@@ -147,12 +147,29 @@ class StepInfo:
 
 @runtime_checkable
 class Controller(Protocol):
-    """Anything with ``step(x, t, reference, wind) -> (u, StepInfo)`` and ``reset()``."""
+    """Anything with ``step(x, t, reference, wind) -> (u, StepInfo)`` and ``reset()``.
+
+    Attributes
+    ----------
+    dt
+        Control interval (s).
+    horizon
+        Reference samples the controller reads ahead (at ``dt`` spacing).
+    wants_forecast
+        Whether ``step`` uses a wind forecast over the horizon (its ``wind_forecast``).
+    families
+        The controllability-constraint families of ``StepInfo.margins``' columns, in order
+        (empty when the controller reports none).
+    """
 
     dt: float
+    horizon: int
+    wants_forecast: bool
+    families: tuple[str, ...]
 
     def step(self, x: np.ndarray, t: float, reference: ReferenceWindow,
-             wind: np.ndarray) -> tuple[np.ndarray, StepInfo]:
+             wind: np.ndarray, wind_forecast: np.ndarray | None = None
+             ) -> tuple[np.ndarray, StepInfo]:
         """Input for state ``x`` at time ``t``."""
         ...
 

@@ -224,6 +224,11 @@ class LOSController:
         self.settings = settings
         self.reset()
 
+    wants_forecast = False
+    """Guidance acts on the measured wind only."""
+    families: tuple[str, ...] = ()
+    """No controllability margins are predicted."""
+
     @property
     def horizon(self) -> int:
         """Reference samples wanted ahead (enough for the look-ahead segment)."""

@@ -234,6 +234,11 @@ class NMPC:
         return self.settings.horizon
 
     @property
+    def wants_forecast(self) -> bool:
+        """Whether the wind over the horizon is the forecast (``settings.wind``)."""
+        return self.settings.wind == "forecast"
+
+    @property
     def horizon_times(self) -> np.ndarray:
         """Offsets (s) of the N + 1 prediction nodes from the current time."""
         return self.dt * np.arange(self.settings.horizon + 1)

@@ -29,13 +29,17 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from sailnav.errors import ConfigError, load_toml, validate_mapping
 
-__all__ = ["PUBLISHED_SCHEME", "GridSettings", "PlannerProblem", "PolarSettings",
+__all__ = ["GIVEN_POLAR", "PUBLISHED_SCHEME", "GridSettings", "PlannerProblem", "PolarSettings",
            "SolverSettings"]
 
 PUBLISHED_SCHEME = {"foot": "linear", "sweep_order": "forward", "switch_iterations": 1}
 """Solver settings of the scheme as published: the linearised row-wise step and node-by-node
 Gauss-Seidel sweeps from the target outward, e.g.
 ``PlannerProblem.reference(g=4, **PUBLISHED_SCHEME)``."""
+
+
+GIVEN_POLAR = "given"
+"""``polar.source`` of a problem whose polar is passed to ``solve(polar=...)``."""
 
 
 class _Strict(BaseModel):
@@ -45,8 +49,9 @@ class _Strict(BaseModel):
 class PolarSettings(_Strict):
     """Where the boat speeds come from."""
 
-    source: str = Field("sun_odyssey_40_8kn", description="path of a .pol file, or the name "
-                        "of a table packaged in sailnav/model/data")
+    source: str = Field("sun_odyssey_40_8kn", description="path of a .pol file, the name "
+                        "of a table packaged in sailnav/model/data, or 'given': the polar "
+                        "is passed to solve() (e.g. the yacht model's own)")
     speed_unit: Literal["kn", "m/s"] = Field("kn", description="unit of the file's speeds")
     tws_unit: Literal["kn", "m/s"] = Field("kn", description="unit of the file's wind speeds")
     wind_speed: float | None = Field(None, gt=0.0, description="true wind speed (m/s) at "

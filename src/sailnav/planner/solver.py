@@ -18,7 +18,7 @@ from sailnav.model.polar import Polar
 from sailnav.planner import kernels
 from sailnav.planner.controls import ControlSet, load_polar
 from sailnav.planner.grid import Grid
-from sailnav.planner.problem import PlannerProblem
+from sailnav.planner.problem import GIVEN_POLAR, PlannerProblem
 from sailnav.planner.result import PlanResult, SolveStats
 from sailnav.planner.threads import configure_threading, resolve_threads, threading_layer
 
@@ -46,6 +46,9 @@ def gauss_hermite_shifts(n: int, drift: float, volatility: float, tack_time: flo
 def _controls(problem: PlannerProblem, polar: Polar | None) -> ControlSet:
     ps = problem.polar
     if polar is None:
+        if ps.source == GIVEN_POLAR:
+            raise ConfigError(f"key 'polar.source': {GIVEN_POLAR!r} needs the polar passed to "
+                              "solve(polar=...)", key="polar.source")
         polar = load_polar(ps.source, ps.speed_unit, ps.tws_unit)
     return ControlSet.from_polar(polar, ps.wind_speed, problem.grid.controls, ps.max_speed)
 

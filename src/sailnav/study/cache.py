@@ -41,6 +41,8 @@ def planner_problem(sc: Scenario) -> dict:
     """The planner settings of a scenario in the planner's own schema (physical units)."""
     import numpy as np
 
+    from sailnav.planner.problem import GIVEN_POLAR
+
     p = sc.planner
     w = sc.wind
     sde = getattr(w, "kind", None) == "sde"
@@ -48,7 +50,7 @@ def planner_problem(sc: Scenario) -> dict:
     vol = (w.sigma if sde else 0.0) if p.volatility == "wind" else p.volatility
     return {"target_radius": sc.goal.radius, "r_max": p.r_max, "tack_time": p.tack_time,
             "drift": float(drift), "volatility": float(vol),
-            "polar": {"source": "sun_odyssey_40_8kn" if p.polar == "model" else p.polar,
+            "polar": {"source": GIVEN_POLAR if p.polar == "model" else p.polar,
                       "wind_speed": float(w.speed), "tws_unit": "m/s",
                       "speed_unit": "m/s" if p.polar == "model" else "kn"},
             "grid": {"dr": p.dr, "dtheta": float(np.deg2rad(p.dtheta_deg)),

@@ -120,7 +120,7 @@ def run(scenario: Scenario, seed: int | None = None, *,
     nominal_window = _reference_window(nominal)
     online = None
     if sc.planner.mode == "online":
-        online = OnlinePlanner(plan, goal, dt=dtc, horizon=getattr(controller, "horizon", 10),
+        online = OnlinePlanner(plan, goal, dt=dtc, horizon=controller.horizon,
                                rule=sc.planner.rule, switch_motion=sc.planner.switch_motion)
 
     plant = Plant(model, wind, disturbance=waves, dt=sc.sim.dt,
@@ -128,8 +128,8 @@ def run(scenario: Scenario, seed: int | None = None, *,
     x = _initial_state(sc, model, wind)
     progress_t = 0.0
     meas = sc.measurement
-    n_h = getattr(controller, "horizon", 10)
-    families = getattr(controller, "families", MARGIN_NAMES)
+    n_h = controller.horizon
+    families = controller.families
     rec: dict[str, list] = {k: [] for k in (
         "t", "x", "u", "wind", "wind_meas", "ref", "solve_time", "iterations", "success",
         "fallback", "max_slack", "cost", "pred_margin_min", "predicted")}
@@ -151,8 +151,7 @@ def run(scenario: Scenario, seed: int | None = None, *,
         else:
             ref_win = nominal_window
         forecast = None
-        if getattr(controller, "settings", None) is not None and \
-                getattr(controller.settings, "wind", "hold") == "forecast":
+        if controller.wants_forecast:
             tf = t + dtc * np.arange(n_h)
             f = wind.forecast(t, tf)
             forecast = np.column_stack([np.ravel(f.speed), np.ravel(f.direction_to)])

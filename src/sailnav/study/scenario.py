@@ -111,7 +111,9 @@ class LOSSettings(_Strict):
     """Line-of-sight guidance (Jaulin & Le Bars 2012) parameters.
 
     ``corridor`` r (m), ``gamma_inf`` (deg), close-hauled angle ``zeta`` (deg), rudder gain
-    ``delta_r_max`` (deg) and the sail law's ``beta`` (deg).
+    ``delta_r_max`` (deg) and the sail law's ``beta`` (deg). ``line``: the line followed,
+    ``"ends"`` (from the start to the plan's last point) or ``"lookahead"`` (the reference
+    from now to ``lookahead`` seconds ahead, re-taken every step).
     """
 
     corridor: Pos = 8.0
@@ -119,6 +121,8 @@ class LOSSettings(_Strict):
     zeta_deg: Annotated[float, Field(gt=0, lt=90)] = 55.0
     delta_r_max_deg: Annotated[float, Field(gt=0, le=90)] = 45.0
     beta_deg: Annotated[float, Field(gt=0, lt=90)] = 45.0
+    line: Literal["ends", "lookahead"] = "ends"
+    lookahead: Pos = 5.0
 
 
 class ControllerSpec(_Strict):

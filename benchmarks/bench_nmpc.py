@@ -199,7 +199,8 @@ def main() -> None:
                                             s, ctrl.build_mode))
 
     print("\n== levers: variants of the default (sqpmethod, constraints on), every case")
-    variants = [("default", {}), ("hessian exact", {"hessian": "exact"}),
+    variants = [("default", {}), ("angle course", {"angle_term": "course"}),
+                ("hessian exact", {"hessian": "exact"}),
                 ("qpsol qrqp", {"qpsol": "qrqp"}),
                 ("tol_du 1e-4", {"tol_du": 1e-4, "min_step": 1e-8})]
     print(f"{'variant':<16} {'case':<16} {'med':>6} {'p95':>6} {'max':>7} {'it med':>6} "

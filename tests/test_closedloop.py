@@ -207,3 +207,14 @@ def test_planner_reference_wind_turns_at_the_planners_drift():
     ref = _reference_wind(sc, wind).at(t)
     np.testing.assert_allclose(ref.direction_to, np.pi - 0.1 * t, atol=1e-12)
     np.testing.assert_allclose(ref.speed, 4.0)
+
+
+def test_scenarios_track_the_course_unless_told_otherwise():
+    sc = load_scenario(scenario_path("comparison"))
+    assert sc.controller.nmpc_settings().angle_term == "course"
+    for kind in ("baseline", "aware"):  # survives the changes a study makes
+        changed = sc.with_changes(controller={"kind": kind})
+        assert changed.controller.nmpc_settings().angle_term == "course"
+    heading = sc.with_changes(controller={"nmpc": {"angle_term": "heading"}})
+    assert heading.with_changes(controller={"kind": "baseline"}).controller \
+        .nmpc_settings().angle_term == "heading"

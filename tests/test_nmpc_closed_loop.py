@@ -1,11 +1,9 @@
 """The NMPC in closed loop on the plant: convergence to a straight beam-reach line.
 
 From 2 m to leeward of a beam-reach line (constant 4 m/s wind, reference at 97 % of the
-model's steady speed), every solver brings the boat onto the line: from t = 14 s on the
+model's steady speed), every solver brings the boat onto the line: from t = 12 s on the
 cross-track error stays below 0.1 m and the distance to the moving reference point below
-0.5 m (measured: cross-track <= 0.07 m, distance <= 0.35 m for every solver; tracking the
-course over ground, the default, the aware controller overshoots the line by 0.8 m at
-t = 8 s and is within 0.1 m from t = 13 s on; tracking the heading, 0.57 m and 12 s).
+0.5 m (measured: cross-track <= 0.05 m, distance <= 0.35 m for every solver).
 """
 
 import numpy as np
@@ -29,15 +27,12 @@ def test_converges_to_the_beam_reach_line(solver, aware):
     ref = leg.reference.sample(t)
     dist = np.hypot(xs[:, 0] - ref[:, 0], xs[:, 1] - ref[:, 1])
     cross = np.abs([leg.cross_track(x) for x in xs])
-    late = t >= 14.0
+    late = t >= 12.0
     assert cross[0] == pytest.approx(2.0)
     assert cross[late].max() < 0.1
     assert dist[late].max() < 0.5
-    # The real-time iteration's one linearised step misses its acceptance test on a few
-    # steps of the aware problem (measured: 2 of 100 with the course term); the rest: none.
-    allowed = 3 if (solver == "rti" and aware) else 0
-    assert ctrl.n_failed <= allowed
+    assert ctrl.n_failed == 0
     assert ctrl.n_steps == len(t)
-    assert sum(info.fallback or not info.success for info in rec["info"]) <= allowed
+    assert all(info.success and not info.fallback for info in rec["info"])
     if aware:
-        assert all(info.margins is not None for info in rec["info"] if info.success)
+        assert all(info.margins is not None for info in rec["info"])

@@ -44,8 +44,11 @@ def test_aware_predictions_respect_the_margins_up_to_the_slack(slow_leg):
         assert m.shape == (ctrl.horizon + 1, 4) and active.shape == m.shape
         assert not active[0, :3].any() and active[0, 3]  # stage 0: only the surge row
         assert active[1:, 2:].all()  # roll and surge rows on at every predicted stage
-        # up to the solver's primal tolerance (settings.tol)
-        assert np.all(m[active] >= -info.max_slack - ctrl.settings.tol)
+        # up to the solver's primal tolerance (settings.tol), or the constraint violation
+        # of an iterate accepted at the iteration cap (at most settings.accept_tol)
+        tol = max(ctrl.settings.tol, info.extra["constraint_violation"])
+        assert tol <= ctrl.settings.accept_tol
+        assert np.all(m[active] >= -info.max_slack - tol)
         # the reported margins are those of the analysis' expressions along the prediction
         again = margins_along(info.predicted, info.extra["plan_u"], slow_leg.wind,
                               info.extra["signs"])
@@ -68,6 +71,7 @@ def test_without_constraints_the_prediction_enters_the_degraded_region(slow_leg)
                                     np.ones((2, base.horizon + 1)))[1:].min(axis=0)
                       for i in rec_b["info"]], axis=0)
     worst_a = np.min([np.where(i.extra["margin_active"], i.margins, np.inf)[1:].min(axis=0)
+                      + max(aware.settings.tol, i.extra["constraint_violation"])
                       for i in rec_a["info"]], axis=0)
     slack_a = max(i.max_slack for i in rec_a["info"])
     # baseline: thrust below resistance (surge, units of 100 N) and no yaw rate
@@ -75,7 +79,7 @@ def test_without_constraints_the_prediction_enters_the_degraded_region(slow_leg)
     assert worst_b[1] < -0.5
     # aware: every family kept (up to its small slack)
     assert slack_a < 0.05
-    assert np.all(worst_a >= -slack_a - aware.settings.tol)
+    assert np.all(worst_a >= -slack_a)  # (each step's own primal tolerance added above)
     # the aware boat therefore sheds speed more slowly than the baseline
     speed_b = np.array(rec_b["x"])[-1, 4]
     speed_a = np.array(rec_a["x"])[-1, 4]

@@ -198,11 +198,15 @@ class NMPCSettings(_Strict):
         Terminal set X_f: the final predicted position within this distance (m, per axis)
         of the reference's final position (soft).
     angle_term
-        What the reference angle is compared with: ``"course"`` (default: the course over
-        ground, heading plus leeway ``atan(v cos(phi) / sqrt(u^2 + u_0^2))`` with
-        ``u_0 = leeway_speed``; the planner's reference is a point-mass course, and holding
-        the heading on it makes the boat drift off the path by its leeway) or ``"heading"``
-        (the heading ``psi`` itself).
+        What the reference angle is compared with: ``"heading"`` (default: the heading
+        ``psi``, as :class:`~sailnav.control.base.ReferenceWindow` defines its angle) or
+        ``"course"`` (the course over ground, heading plus leeway
+        ``atan(v cos(phi) / sqrt(u^2 + u_0^2))`` with ``u_0 = leeway_speed``). The planner's
+        reference angle is a point-mass course, and holding the heading on it makes the boat
+        drift off the path by its leeway: scenarios use ``"course"`` unless their file says
+        otherwise (:meth:`sailnav.study.scenario.ControllerSpec.nmpc_settings`). It costs
+        solve time: on the benchmark's close-hauled leg median 5.4 ms and p95 15.5 ms
+        against 4.0 and 8.7 ms (RMSE 0.71 m against 0.96 m).
     leeway_speed
         ``u_0`` (m/s) of the regularised leeway angle: keeps it smooth and bounded when the
         surge speed is small or negative (in a stalled tack).
@@ -233,7 +237,7 @@ class NMPCSettings(_Strict):
     delta_s_bar_min: Annotated[float, Field(ge=0, le=1.5708)] = 0.0
     delta_s_bar_max: Annotated[float, Field(gt=0, le=1.5708)] = 1.5707963267948966
     terminal_radius: Pos = 5.0
-    angle_term: Literal["course", "heading"] = "course"
+    angle_term: Literal["heading", "course"] = "heading"
     leeway_speed: Pos = 0.5
     wind: Literal["hold", "forecast"] = "hold"
     constraints: ConstraintSettings | None = None

@@ -158,7 +158,10 @@ def reproduce(out: str | Path = "out/reproduce", n_seeds: int = 1, progress: boo
         md += (f"\nComparison, stated seed: time with |apparent wind angle| < "
                f"{LOW_CONTROLLABILITY_DEG:.0f} deg: baseline "
                f"{b.metrics['time_low_controllability']:.1f} s, aware "
-               f"{a.metrics['time_low_controllability']:.1f} s.\n")
+               f"{a.metrics['time_low_controllability']:.1f} s; closest approach to the "
+               f"goal: baseline {b.metrics['min_distance']:.2f} m, aware "
+               f"{a.metrics['min_distance']:.2f} m (a sailboat cannot stop: after the "
+               "plan's arrival both sail on past the goal).\n")
     atomic_write_text(out / "reproduce.md", md)
     return md
 
@@ -183,7 +186,8 @@ def demo(out: str | Path = "out/demo", progress: bool = True) -> dict[str, RunRe
         results[kind] = res
         m = res.metrics
         print(f"{kind:8s} ({label}): final point ({m['final_x']:.2f}, {m['final_y']:.2f}) m, "
-              f"final distance to the goal {m['final_distance']:.2f} m, "
+              f"final distance to the goal {m['final_distance']:.2f} m (closest "
+              f"{m['min_distance']:.2f} m), "
               f"{m['time_low_controllability']:.1f} s with |apparent wind angle| < "
               f"{LOW_CONTROLLABILITY_DEG:.0f} deg, solve ms median {m['solve_ms_median']:.1f}, "
               f"{m['fallbacks']} fallbacks ({time.perf_counter() - t0:.1f} s)", flush=True)

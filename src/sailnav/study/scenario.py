@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from sailnav.control.settings import NMPCSettings
 from sailnav.errors import ConfigError, load_toml, validate_mapping
@@ -129,17 +129,28 @@ class ControllerSpec(_Strict):
     """Which controller, and its settings."""
 
     kind: Literal["baseline", "aware", "los"] = "aware"
-    nmpc: NMPCSettings = NMPCSettings()
+    nmpc: NMPCSettings = NMPCSettings(angle_term="course")
     los: LOSSettings = LOSSettings()
 
     def nmpc_settings(self) -> NMPCSettings:
-        """The NMPC settings for this kind (constraints on for ``aware``, off otherwise)."""
+        """The NMPC settings for this kind (constraints on for ``aware``, off otherwise).
+
+        The reference of a scenario is the planner's point-mass path, whose angle is a
+        course over ground: ``nmpc.angle_term`` is ``"course"`` unless the file sets it.
+        """
         from sailnav.control.settings import ConstraintSettings
 
         if self.kind == "aware":
             c = self.nmpc.constraints or ConstraintSettings()
             return self.nmpc.model_copy(update={"constraints": c})
         return self.nmpc.model_copy(update={"constraints": None})
+
+    @field_validator("nmpc", mode="before")
+    @classmethod
+    def _course_by_default(cls, v: Any) -> Any:
+        if isinstance(v, dict) and "angle_term" not in v:
+            return {**v, "angle_term": "course"}
+        return v
 
 
 class SimSpec(_Strict):

@@ -65,6 +65,17 @@ def test_shipped_comparison_study_validates():
     assert {c.scenario.duration for c in st.cells} == {45.0}
 
 
+def test_shipped_winds_study_validates_and_applies_its_overrides():
+    st = load_study(ROOT / "studies" / "comparison_winds.toml")
+    assert len(st.tasks()) == 11 * 2 * 10
+    assert len(st.cells) == 22  # 11 scenario entries x 2 controllers
+    planners = {c.scenario.planner.reference_wind for c in st.cells}
+    assert planners == {"realised", "forecast", "planner"}
+    sigmas = sorted({round(c.scenario.wind.sigma, 4) for c in st.cells
+                     if getattr(c.scenario.wind, "kind", "") == "sde"})
+    assert sigmas == [0.0035, 0.0349, 0.0873, 0.1745]
+
+
 @pytest.mark.parametrize(("extra", "needle"), [
     ("colour = 1\n", "key 'colour': unknown key (check the spelling; allowed keys: name,"),
     ("[output]\nkeep = ['x', 'nope']\n", "key 'output.keep'"),

@@ -218,3 +218,24 @@ def test_scenarios_track_the_course_unless_told_otherwise():
     heading = sc.with_changes(controller={"nmpc": {"angle_term": "heading"}})
     assert heading.with_changes(controller={"kind": "baseline"}).controller \
         .nmpc_settings().angle_term == "heading"
+
+
+def test_rollout_options_with_an_online_plan_are_rejected(tmp_path):
+    text = scenario_path("side_wind_stochastic").read_text()  # timing = "progress"
+    bad = tmp_path / "online.toml"
+    bad.write_text(text.replace('mode = "rollout"', 'mode = "online"', 1))
+    with pytest.raises(ConfigError) as exc:
+        load_scenario(bad)
+    assert str(bad) in str(exc.value) and "planner" in str(exc.value)
+    assert "timing = 'progress'" in str(exc.value) and "mode = 'rollout'" in str(exc.value)
+
+
+def test_online_replanning_run_tracks_the_reach(side_wind):
+    res = run(side_wind.with_changes(controller={"kind": "baseline"},
+                                     planner={"mode": "online", "timing": "time"}))
+    assert res.status == "completed" and res.metrics["fallbacks"] == 0
+    # re-planned from the boat every step: the reference point starts at the boat
+    d = res.data
+    lag = np.hypot(d.x - d.ref_x, d.y - d.ref_y).values[:-1]
+    assert lag.max() < 0.05
+    assert res.metrics["rmse_path"] < 0.5

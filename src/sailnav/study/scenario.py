@@ -106,6 +106,18 @@ class PlannerSpec(_Strict):
     rule: Literal["nearest", "majority"] = "majority"
     switch_motion: Literal["hold", "coast"] = "coast"
 
+    @model_validator(mode="after")
+    def _rollout_only(self) -> PlannerSpec:
+        if self.mode == "online":
+            bad = [f"{k} = {getattr(self, k)!r}" for k, default in
+                   (("timing", "time"), ("reference_wind", "realised"))
+                   if getattr(self, k) != default]
+            if bad:
+                raise ValueError(f"{', '.join(bad)} applies to mode = 'rollout' only (an online "
+                                 "plan starts at the boat in the measured wind); remove it "
+                                 "or set mode = 'rollout'")
+        return self
+
 
 class LOSSettings(_Strict):
     """Line-of-sight guidance (Jaulin & Le Bars 2012) parameters.

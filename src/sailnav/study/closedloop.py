@@ -108,8 +108,9 @@ def run(scenario: Scenario, seed: int | None = None, *,
     n_steps = int(round(sc.duration / dtc))
     start = np.array([sc.start.x, sc.start.y])
     goal = np.array([sc.goal.x, sc.goal.y])
-    # The nominal reference path: the plan rolled out open-loop in the realised wind (or in
-    # the wind forecast at t = 0). It starts on the tack the boat is on.
+    # The nominal reference path: the plan rolled out open-loop in the realised wind (or the
+    # forecast or the planner's own wind, planner.reference_wind), starting on the tack the
+    # boat is on.
     psi0 = np.deg2rad(sc.start.heading_deg)
     tack0 = int(tack_from_heading(psi0, float(np.ravel(wind.at(np.array([0.0]))
                                                        .direction_to)[0])))

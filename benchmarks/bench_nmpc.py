@@ -156,6 +156,18 @@ def row(label: str, cons: str, s: dict, build: str) -> str:
             f"{s['ok']:6.1f} {s['rmse']:7.2f} {s['slack']:6.2f}  {build}")
 
 
+def case_rows(ctrl: NMPC, model: YachtModel, all_cases: list[Case], repeats: int,
+              label: str, slack: bool = False) -> None:
+    """Print one lever-table row per case: solve times, iterations, success, RMSE."""
+    for case in all_cases:
+        runs = [run(ctrl, model, case, seed=k) for k in range(repeats)]
+        s = pooled(runs)
+        it_mean = np.mean(np.concatenate([r["iters"] for r in runs]))
+        print(f"{label} {case.name:<16} {s['med']:6.1f} {s['p95']:6.1f} {s['max']:7.1f} "
+              f"{s['it_med']:6.1f} {it_mean:7.2f} {s['ok']:6.1f} {s['rmse']:7.2f}"
+              + (f" {s['slack']:6.2f}" if slack else ""))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
@@ -207,13 +219,7 @@ def main() -> None:
           f"{'it mean':>7} {'ok %':>6} {'RMSE m':>7}")
     for label, extra in variants:
         ctrl = NMPC(model, {"jit": jit, "constraints": {}, **extra})
-        for case in all_cases:
-            runs = [run(ctrl, model, case, seed=k) for k in range(args.repeats)]
-            s = pooled(runs)
-            it_mean = np.mean(np.concatenate([r["iters"] for r in runs]))
-            print(f"{label:<16} {case.name:<16} {s['med']:6.1f} {s['p95']:6.1f} "
-                  f"{s['max']:7.1f} {s['it_med']:6.1f} {it_mean:7.2f} {s['ok']:6.1f} "
-                  f"{s['rmse']:7.2f}")
+        case_rows(ctrl, model, all_cases, args.repeats, f"{label:<16}")
 
     print("\n== constraint forms (sqpmethod, all four families on), every case")
     forms = [("sign_locked", "receding"), ("sign_locked", "measured"), ("squared", None),
@@ -224,13 +230,7 @@ def main() -> None:
         cons = {"form": form} | ({"sign_rule": rule} if rule else {})
         ctrl = NMPC(model, {"jit": jit, "constraints": cons})
         label = form + (f" ({rule})" if rule else "")
-        for case in all_cases:
-            runs = [run(ctrl, model, case, seed=k) for k in range(args.repeats)]
-            s = pooled(runs)
-            it_mean = np.mean(np.concatenate([r["iters"] for r in runs]))
-            print(f"{label:<24} {case.name:<16} {s['med']:6.1f} {s['p95']:6.1f} "
-                  f"{s['max']:7.1f} {s['it_med']:6.1f} {it_mean:7.2f} {s['ok']:6.1f} "
-                  f"{s['rmse']:7.2f} {s['slack']:6.2f}")
+        case_rows(ctrl, model, all_cases, args.repeats, f"{label:<24}", slack=True)
 
 
 if __name__ == "__main__":

@@ -89,8 +89,16 @@ class ReferenceWindow:
         return float(self.t[lo + j] + s[j] * (self.t[lo + j + 1] - self.t[lo + j]))
 
     def retimed(self, offset: float) -> ReferenceWindow:
-        """The same path with its clock shifted: ``retimed(d).sample(t)`` is ``sample(t + d)``."""
-        return ReferenceWindow(self.t - offset, self.values, self.switching)
+        """The same path with its clock shifted: ``retimed(d).sample(t)`` is ``sample(t + d)``.
+
+        Called every control step with progress timing: the values (already unwrapped) and
+        the flags are shared, not validated again.
+        """
+        out = object.__new__(ReferenceWindow)
+        object.__setattr__(out, "t", self.t - offset)
+        object.__setattr__(out, "values", self.values)
+        object.__setattr__(out, "switching", self.switching)
+        return out
 
     @classmethod
     def straight_line(cls, start: np.ndarray, heading: float, speed: float,

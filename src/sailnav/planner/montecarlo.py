@@ -33,6 +33,18 @@ __all__ = ["MonteCarloResult", "simulate"]
 
 
 @njit(cache=True)
+def _record(rec, n_rec, t, r, th, q):
+    """Append the row ``(t, r, theta, tack 1|2)`` while ``rec`` has room; the new count."""
+    if n_rec < rec.shape[0]:
+        rec[n_rec, 0] = t
+        rec[n_rec, 1] = r
+        rec[n_rec, 2] = th
+        rec[n_rec, 3] = q + 1
+        return n_rec + 1
+    return n_rec
+
+
+@njit(cache=True)
 def _path(seed, r, th, q, dt, t_max, ctrl, switch, r_min, dr, ang, spd, a, sigma, C, rule,
           rec):
     """Run one path; returns (time, arrived, switches, recorded rows). ``rec``: (m, 4)."""
@@ -42,14 +54,8 @@ def _path(seed, r, th, q, dt, t_max, ctrl, switch, r_min, dr, ang, spd, a, sigma
     n_rec = 0
     sq_dt = np.sqrt(dt)
     sq_c = np.sqrt(C)
-    m = rec.shape[0]
     while t < t_max:
-        if n_rec < m:
-            rec[n_rec, 0] = t
-            rec[n_rec, 1] = r
-            rec[n_rec, 2] = th
-            rec[n_rec, 3] = q + 1
-            n_rec += 1
+        n_rec = _record(rec, n_rec, t, r, th, q)
         do_sw, k = policy_at(ctrl, switch, r_min, dr, r, th, q, rule)
         if do_sw:
             th += a * C + sigma * sq_c * np.random.standard_normal()  # noqa: NPY002
@@ -63,13 +69,7 @@ def _path(seed, r, th, q, dt, t_max, ctrl, switch, r_min, dr, ang, spd, a, sigma
         r_new = r - s * np.cos(d) * dt
         if r_new <= r_min:
             t += dt * (r - r_min) / (r - r_new)
-            if n_rec < m:
-                rec[n_rec, 0] = t
-                rec[n_rec, 1] = r_min
-                rec[n_rec, 2] = th
-                rec[n_rec, 3] = q + 1
-                n_rec += 1
-            return t, True, n_sw, n_rec
+            return t, True, n_sw, _record(rec, n_rec, t, r_min, th, q)
         th += (s * np.sin(d) / r + a) * dt
         if sigma > 0.0:
             th += sigma * sq_dt * np.random.standard_normal()  # noqa: NPY002

@@ -141,7 +141,7 @@ class ControllerSpec(_Strict):
     """Which controller, and its settings."""
 
     kind: Literal["baseline", "aware", "los"] = "aware"
-    nmpc: NMPCSettings = NMPCSettings(angle_term="course")
+    nmpc: NMPCSettings = Field(default_factory=dict, validate_default=True)
     los: LOSSettings = LOSSettings()
 
     def nmpc_settings(self) -> NMPCSettings:

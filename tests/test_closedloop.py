@@ -204,7 +204,8 @@ def test_planner_reference_wind_turns_at_the_planners_drift():
                                                        "drift": -0.1})
     wind = sc.wind.build(np.random.default_rng(0), sc.duration + 10.0)
     t = np.array([0.0, 10.0, 30.0])
-    ref = _reference_wind(sc, wind).at(t)
+    w0 = wind.at(0.0)
+    ref = _reference_wind(sc, wind, (float(w0.speed), float(w0.direction_to))).at(t)
     np.testing.assert_allclose(ref.direction_to, np.pi - 0.1 * t, atol=1e-12)
     np.testing.assert_allclose(ref.speed, 4.0)
 

@@ -33,18 +33,19 @@ def _reference_window(ref: object) -> ReferenceWindow:
                            switching=ref.switching)
 
 
-def _reference_wind(sc: Scenario, wind: object) -> object:
-    """The wind the nominal plan is rolled out in (``planner.reference_wind``)."""
+def _reference_wind(sc: Scenario, wind: object, w0: tuple[float, float]) -> object:
+    """The wind the nominal plan is rolled out in (``planner.reference_wind``).
+
+    ``w0``: the wind's speed and direction at t = 0.
+    """
     kind = sc.planner.reference_wind
     if kind == "realised":
         return wind
     if kind == "forecast":
         return ForecastView(wind, 0.0)
-    w0 = wind.at(np.array([0.0]))
-    d0 = float(np.ravel(w0.direction_to)[0])
     span = sc.duration + 10.0
     drift = cache.planner_problem(sc)["drift"]
-    return ScriptedShiftWind(float(np.ravel(w0.speed)[0]), d0, d0 + drift * span, 0.0, span)
+    return ScriptedShiftWind(w0[0], w0[1], w0[1] + drift * span, 0.0, span)
 
 
 def _margin_minima(margins: np.ndarray | None, families: tuple[str, ...]) -> np.ndarray:
@@ -57,14 +58,12 @@ def _margin_minima(margins: np.ndarray | None, families: tuple[str, ...]) -> np.
     return out
 
 
-def _initial_state(sc: Scenario, model: object, wind: object) -> np.ndarray:
+def _initial_state(sc: Scenario, model: object, w0: tuple[float, float]) -> np.ndarray:
     psi0 = np.deg2rad(sc.start.heading_deg)
     if sc.start.steady:
-        w0 = wind.at(np.array([0.0]))
-        tws = float(np.ravel(w0.speed)[0])
         try:
-            return steady_sailing_state(model, tws, float(np.ravel(w0.direction_to)[0]),
-                                        psi0, sc.start.x, sc.start.y)[0]
+            return steady_sailing_state(model, w0[0], w0[1], psi0, sc.start.x,
+                                        sc.start.y)[0]
         except RuntimeError as err:
             raise ConfigError(f"{sc.source}: start.steady: {err}; give a course outside "
                               "the no-go zone or set start.steady = false",
@@ -111,10 +110,10 @@ def run(scenario: Scenario, seed: int | None = None, *,
     # The nominal reference path: the plan rolled out open-loop in the realised wind (or the
     # forecast or the planner's own wind, planner.reference_wind), starting on the tack the
     # boat is on.
-    psi0 = np.deg2rad(sc.start.heading_deg)
-    tack0 = int(tack_from_heading(psi0, float(np.ravel(wind.at(np.array([0.0]))
-                                                       .direction_to)[0])))
-    ref_wind = _reference_wind(sc, wind)
+    at0 = wind.at(np.array([0.0]))
+    w0 = (float(np.ravel(at0.speed)[0]), float(np.ravel(at0.direction_to)[0]))
+    tack0 = int(tack_from_heading(np.deg2rad(sc.start.heading_deg), w0[1]))
+    ref_wind = _reference_wind(sc, wind, w0)
     nominal = rollout(plan, start, goal, ref_wind, tack=tack0, dt=dtc,
                       t_max=sc.duration + 20 * dtc, rule=sc.planner.rule,
                       switch_motion=sc.planner.switch_motion)
@@ -126,7 +125,7 @@ def run(scenario: Scenario, seed: int | None = None, *,
 
     plant = Plant(model, wind, disturbance=waves, dt=sc.sim.dt,
                   limits=Limits(max_heel_deg=sc.sim.max_heel_deg))
-    x = _initial_state(sc, model, wind)
+    x = _initial_state(sc, model, w0)
     progress_t = 0.0
     meas = sc.measurement
     n_h = controller.horizon

@@ -13,14 +13,19 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
+import signal
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
-from sailnav.errors import ConfigError
+from sailnav.errors import ConfigError, OutputError
+from sailnav.exitcodes import ExitCode
 
 __all__ = ["main"]
 
@@ -94,26 +99,59 @@ def _polar(args: argparse.Namespace) -> int:
     return 0
 
 
+def _worst(codes: list[ExitCode]) -> int:
+    """The exit status of a job of several runs: the most severe of theirs."""
+    order = (ExitCode.ABNORMAL, ExitCode.CONTROLLER, ExitCode.OK)
+    return int(next((c for c in order if c in codes), ExitCode.OK))
+
+
 def _demo(args: argparse.Namespace) -> int:
     from sailnav.study.commands import demo
 
-    demo(args.out, progress=not args.quiet)
-    return 0
+    results = demo(args.out, progress=not args.quiet)
+    return _worst([r.exit_code() for r in results.values()])
 
 
 def _run(args: argparse.Namespace) -> int:
     from sailnav.study.commands import run_one
 
-    run_one(args.scenario, args.seed, args.out, args.controller, progress=not args.quiet,
-            jit=False if args.no_jit else None, animate=args.animate)
-    return 0
+    res = run_one(args.scenario, args.seed, args.out, args.controller,
+                  progress=not args.quiet, jit=False if args.no_jit else None,
+                  animate=args.animate, overwrite=args.overwrite)
+    return int(res.exit_code())
 
 
 def _reproduce(args: argparse.Namespace) -> int:
     from sailnav.study.commands import reproduce
 
-    print(reproduce(args.out, args.seeds, jit=False if args.no_jit else None))
-    return 0
+    md, runs = reproduce(args.out, args.seeds, jit=False if args.no_jit else None,
+                         overwrite=args.overwrite)
+    print(md)
+    return _worst([r.exit_code() for r in runs])
+
+
+def _seed(text: str) -> int:
+    """The argparse type of a run seed: an integer from 0 to 2**63 - 1."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 0 <= v <= 2**63 - 1:
+        raise argparse.ArgumentTypeError(f"{v} is out of range: give 0 to 2**63 - 1")
+    return v
+
+
+def _count(lo: int, hi: int):  # noqa: ANN202 - an argparse type
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{v} is out of range: give {lo} to {hi}")
+        return v
+
+    return parse
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -128,7 +166,8 @@ def _parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run one scenario for one seed")
     r.add_argument("scenario", help="scenario TOML file, or the name of a shipped scenario")
-    r.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's)")
+    r.add_argument("--seed", type=_seed, default=None,
+                   help="seed, 0 to 2**63 - 1 (default: the scenario's)")
     r.add_argument("--out", default="out/run", help="output folder")
     r.add_argument("--controller", choices=["baseline", "aware", "los"], default=None,
                    help="override the scenario's controller")
@@ -136,13 +175,18 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--animate", action="store_true",
                    help="also write a GIF of boat, sail, rudder, wind and predicted horizon")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace a complete earlier set of results of the same run")
     r.set_defaults(func=_run)
 
     rp = sub.add_parser("reproduce", help="the paper's nine cases with the paper's figures")
     rp.add_argument("--out", default="out/reproduce", help="output folder")
-    rp.add_argument("--seeds", type=int, default=10,
-                    help="seeds for the spread of each figure (1: only the stated seed)")
+    rp.add_argument("--seeds", type=_count(1, 1000), default=10,
+                    help="seeds for the spread of each figure, 1 to 1000 (1: only the "
+                         "stated seed)")
     rp.add_argument("--no-jit", action="store_true", help="do not compile the NMPC")
+    rp.add_argument("--overwrite", action="store_true",
+                    help="replace complete earlier sets of results of the same runs")
     rp.set_defaults(func=_reproduce)
 
     s = sub.add_parser("simulate", help="simulate the yacht under a heading-hold law")
@@ -171,23 +215,76 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``sailnav`` command."""
-    argv = list(sys.argv[1:] if argv is None else argv)
+class Terminated(KeyboardInterrupt):
+    """Raised in the main thread on SIGTERM, so that clean-up code runs as on Ctrl-C."""
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """Turn SIGTERM into :class:`Terminated` for the ``with`` block (main thread only).
+
+    Temporary folders, compiler processes, worker pools and partial files are then cleaned
+    up by the same ``finally`` blocks as after Ctrl-C.
+    """
+    def handler(signum: int, frame: object) -> None:
+        raise Terminated(f"signal {signum}")
+
+    try:
+        old = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _dispatch(argv: list[str]) -> int:
     if argv and argv[0] in _DELEGATED:
         mod, fn, _ = _DELEGATED[argv[0]]
         try:
             entry = getattr(importlib.import_module(mod), fn)
         except (ImportError, AttributeError):
             print(f"sailnav {argv[0]}: not available in this installation", file=sys.stderr)
-            return 2
+            return int(ExitCode.INTERNAL)
         return int(entry(argv[1:]) or 0)
     args = _parser().parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``sailnav`` command; returns the exit status.
+
+    See :mod:`sailnav.exitcodes`: 0 done, 1 a run ended abnormally, 2 bad input, 3 the
+    controller failed, 4 results not written, 70 an internal error, 130 interrupted.
+    Set ``SAILNAV_DEBUG=1`` to see the traceback of an internal error.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        return int(args.func(args) or 0)
+        with terminate_as_interrupt():
+            return _dispatch(argv)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return int(ExitCode.BAD_INPUT)
+    except OutputError as exc:
+        print(f"error: results not written: {exc}", file=sys.stderr)
+        if exc.kept:
+            print("kept: " + ", ".join(str(p) for p in exc.kept), file=sys.stderr)
+        return int(ExitCode.OUTPUT)
+    except KeyboardInterrupt:
+        print("\ninterrupted: finished files are kept", file=sys.stderr)
+        return int(ExitCode.INTERRUPTED)
+    except MemoryError:
+        print("error: out of memory; reduce the problem (grid, horizon, seeds)",
+              file=sys.stderr)
+        return int(ExitCode.ABNORMAL)
+    except Exception as exc:
+        if os.environ.get("SAILNAV_DEBUG"):
+            raise
+        print(f"internal error: {type(exc).__name__}: {exc}\nThis is a bug in sailnav; "
+              "rerun with SAILNAV_DEBUG=1 for the traceback and report it.", file=sys.stderr)
+        return int(ExitCode.INTERNAL)
 
 
 if __name__ == "__main__":

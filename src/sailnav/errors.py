@@ -8,9 +8,13 @@ from typing import Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
 
-__all__ = ["ConfigError", "format_validation_error", "load_toml", "validate_mapping"]
+__all__ = ["ConfigError", "OutputError", "format_validation_error", "load_toml",
+           "validate_mapping"]
 
 M = TypeVar("M", bound=BaseModel)
+
+MAX_TOML_BYTES = 4_000_000
+"""Largest TOML input file read (scenario, boat, study and planner files are a few kB)."""
 
 
 class ConfigError(ValueError):
@@ -30,6 +34,26 @@ class ConfigError(ValueError):
         super().__init__(message)
         self.source = source
         self.key = key
+
+
+class OutputError(RuntimeError):
+    """Results could not be written: names the path and the reason.
+
+    Parameters
+    ----------
+    message
+        Human-readable description naming the path and what went wrong.
+    path
+        The file or folder concerned.
+    kept
+        Files that were written completely before the failure.
+    """
+
+    def __init__(self, message: str, *, path: str | Path | None = None,
+                 kept: list[Path] | None = None):
+        super().__init__(message)
+        self.path = None if path is None else Path(path)
+        self.kept = list(kept or [])
 
 
 def format_validation_error(err: ValidationError, source: str) -> ConfigError:
@@ -58,13 +82,29 @@ def format_validation_error(err: ValidationError, source: str) -> ConfigError:
 def load_toml(path: str | Path) -> dict[str, Any]:
     """Read a TOML file, turning a syntax error into a :class:`ConfigError` naming the file."""
     path = Path(path)
+    src = str(path)
+    if path.is_dir():
+        raise ConfigError(f"{path}: is a folder, not a TOML file", source=src)
     try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
+        raw = path.read_bytes()
     except FileNotFoundError as exc:
-        raise ConfigError(f"{path}: file not found", source=str(path)) from exc
+        raise ConfigError(f"{path}: file not found", source=src) from exc
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot be read ({exc.strerror or exc})", source=src) from exc
+    if len(raw) > MAX_TOML_BYTES:
+        raise ConfigError(f"{path}: {len(raw)} bytes; a TOML input file is at most "
+                          f"{MAX_TOML_BYTES} bytes", source=src)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a text file (invalid UTF-8 at byte {exc.start}); "
+                          "expected TOML", source=src) from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}", source=str(path)) from exc
+        raise ConfigError(f"{path}: not valid TOML: {exc}", source=src) from None
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML: nested too deeply", source=src) from None
 
 
 def validate_mapping(model: type[M], data: dict[str, Any], source: str) -> M:
@@ -73,3 +113,8 @@ def validate_mapping(model: type[M], data: dict[str, Any], source: str) -> M:
         return model.model_validate(data)
     except ValidationError as exc:
         raise format_validation_error(exc, source) from None
+    except (ArithmeticError, TypeError, RecursionError) as exc:
+        # A validator computing with an absurd value (an integer too large for a float, a
+        # nesting too deep): still the input's fault, reported as such.
+        raise ConfigError(f"{source}: a value is out of any usable range ({exc})",
+                          source=source) from None

@@ -28,7 +28,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--eps-r", type=float, default=None, help="yaw-rate margin eps_r (rad/s)")
     p.add_argument("--kappa-scale", type=float, default=None,
                    help="s0 of kappa(s) = s+^2 / (s+^2 + s0^2), N")
-    p.add_argument("--seed", type=int, default=0, help="seed of the numeric sample states")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the numeric sample states, 0 to 2**63 - 1")
     return p
 
 
@@ -49,11 +50,26 @@ def analyze_main(argv: list[str] | None = None) -> int:
     from sailnav.analysis.derivation import derive
     from sailnav.analysis.margins import MarginSettings
     from sailnav.analysis.report import build_report
-    from sailnav.errors import ConfigError
-    from sailnav.io import atomic_write_text
+    from sailnav.errors import ConfigError, OutputError
+    from sailnav.exitcodes import ExitCode
+    from sailnav.io import atomic_write_text, ensure_writable
     from sailnav.model.params import load_boat
     from sailnav.model.yacht import YachtModel
 
+    if not 0 <= args.seed <= 2**63 - 1:
+        print(f"sailnav analyze: error: --seed {args.seed}: give 0 to 2**63 - 1",
+              file=sys.stderr)
+        return int(ExitCode.BAD_INPUT)
+    try:
+        for opt, target in (("--output", args.output), ("--latex", args.latex)):
+            if target:
+                if Path(target).is_dir():
+                    raise OutputError(f"{opt} {target}: is a folder; give a file name",
+                                      path=target)
+                ensure_writable(Path(target).parent, opt)
+    except OutputError as exc:
+        print(f"sailnav analyze: error: {exc}", file=sys.stderr)
+        return int(ExitCode.OUTPUT)
     t0 = time.perf_counter()
     try:
         model = YachtModel(load_boat(args.boat))
@@ -66,7 +82,7 @@ def analyze_main(argv: list[str] | None = None) -> int:
         derivation = derive(model, settings=settings, seed=args.seed)
     except (ConfigError, ValueError) as exc:
         print(f"sailnav analyze: error: {exc}", file=sys.stderr)
-        return 2
+        return int(ExitCode.BAD_INPUT)
     doc = build_report(derivation)
     md = doc.to_markdown()
     if args.output:

@@ -29,6 +29,7 @@ Usage from an NLP::
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Literal
@@ -100,8 +101,13 @@ class MarginSettings:
 
     def __post_init__(self) -> None:
         for k in ("eps_v", "eps_r", "kappa_scale"):
-            if not getattr(self, k) > 0:
-                raise ValueError(f"MarginSettings.{k} must be > 0, got {getattr(self, k)}")
+            v = getattr(self, k)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"MarginSettings.{k} must be finite and > 0, got {v}")
+        lo, hi = self.speed_range
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi <= 30):
+            raise ValueError("MarginSettings.speed_range must satisfy 0 <= lo < hi <= 30 m/s, "
+                             f"got {self.speed_range}")
         for k in ("sway_form", "yaw_form"):
             if getattr(self, k) in _ALIASES:
                 object.__setattr__(self, k, _ALIASES[getattr(self, k)])

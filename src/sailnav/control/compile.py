@@ -21,7 +21,7 @@ from pathlib import Path
 import casadi as ca
 
 __all__ = ["cache_dir", "compiled_function", "compiled_library", "compiled_nlpsol",
-           "find_compiler"]
+           "find_compiler", "sweep_stale_build_folders"]
 
 
 def cache_dir() -> Path:
@@ -41,17 +41,40 @@ def find_compiler() -> str | None:
     return None
 
 
+_TMP_PREFIX = "sailnav-cg-"
+
+
+def sweep_stale_build_folders(root: str | Path | None = None) -> list[Path]:
+    """Remove code-generation folders left by dead processes (``sailnav-cg-<pid>-*``).
+
+    A process killed outright (SIGKILL) cannot remove its own temporary folder; the next
+    build removes it. Folders of running processes are left alone.
+    """
+    from sailnav.io.atomic import pid_alive
+
+    root = Path(root or tempfile.gettempdir())
+    removed = []
+    for p in root.glob(f"{_TMP_PREFIX}*"):
+        pid = p.name[len(_TMP_PREFIX):].split("-", 1)[0]
+        if p.is_dir() and pid.isdigit() and not pid_alive(int(pid)):
+            shutil.rmtree(p, ignore_errors=True)
+            removed.append(p)
+    return removed
+
+
 def _build(name: str, generate: object, salt: bytes, flags: tuple[str, ...]
            ) -> tuple[Path | None, str]:
     """Generate C code with ``generate(filename)`` and compile it into the cache.
 
-    The code is generated in a temporary folder; a library with the same hash already in the
-    cache is returned without compiling.
+    The code is generated in a temporary folder (``sailnav-cg-<pid>-*``, removed on return,
+    on an exception and, through :func:`sailnav.cli.terminate_as_interrupt`, on SIGTERM); a
+    library with the same hash already in the cache is returned without compiling.
     """
     cc = find_compiler()
     if cc is None:
         return None, "interpreted: no C compiler found"
-    with tempfile.TemporaryDirectory(prefix="sailnav-cg-") as tmp:
+    sweep_stale_build_folders()
+    with tempfile.TemporaryDirectory(prefix=f"{_TMP_PREFIX}{os.getpid()}-") as tmp:
         cwd = os.getcwd()
         try:
             os.chdir(tmp)
@@ -72,8 +95,11 @@ def _build(name: str, generate: object, salt: bytes, flags: tuple[str, ...]
             return None, f"interpreted: compilation failed ({exc})"
         # Atomic publication: concurrent builders of the same problem never see a partial file.
         tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
-        shutil.copyfile(out, tmp_lib)
-        os.replace(tmp_lib, lib)
+        try:
+            shutil.copyfile(out, tmp_lib)
+            os.replace(tmp_lib, lib)
+        finally:
+            tmp_lib.unlink(missing_ok=True)
     return lib, "compiled"
 
 

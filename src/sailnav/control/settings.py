@@ -136,6 +136,11 @@ class ConstraintSettings(_Strict):
     scales: dict[Family, Pos] = Field(default_factory=dict)
 
 
+MAX_HORIZON = 50
+"""Longest NMPC horizon (steps). The build time grows with it (about 20 s compiled at the
+default 10; horizons near 200 took minutes); 50 steps is 10 s ahead at the paper's 0.2 s."""
+
+
 class NMPCSettings(_Strict):
     """Everything that defines one NMPC (data, not code).
 
@@ -218,7 +223,7 @@ class NMPCSettings(_Strict):
     """
 
     dt: Pos = 0.2
-    horizon: Annotated[int, Field(ge=1, le=200)] = 10
+    horizon: Annotated[int, Field(ge=1, le=MAX_HORIZON)] = 10
     rk4_steps: Annotated[int, Field(ge=1, le=20)] = 1
     solver: Literal["sqpmethod", "fatrop", "ipopt", "rti"] = "sqpmethod"
     qpsol: Literal["piqp", "qrqp", "hpipm", "osqp"] = "piqp"

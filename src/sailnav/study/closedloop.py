@@ -21,11 +21,11 @@ from sailnav.planner import OnlinePlanner, rollout, tack_from_heading
 from sailnav.sim.simulate import Limits, Plant, Status
 from sailnav.study import cache
 from sailnav.study.result import MARGIN_NAMES, RunResult
-from sailnav.study.scenario import Scenario
+from sailnav.study.scenario import MAX_SEED, Scenario
 from sailnav.wind.base import ForecastView
 from sailnav.wind.direction import ScriptedShiftWind
 
-__all__ = ["run"]
+__all__ = ["check_seed", "run"]
 
 
 def _reference_window(ref: object) -> ReferenceWindow:
@@ -71,6 +71,15 @@ def _initial_state(sc: Scenario, model: object, w0: tuple[float, float]) -> np.n
     return np.array([sc.start.x, sc.start.y, 0.0, psi0, sc.start.speed, 0.0, 0.0, 0.0])
 
 
+def check_seed(seed: object, source: str = "seed") -> int:
+    """``seed`` as an int in ``[0, MAX_SEED]``, else a :class:`ConfigError` naming it."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) \
+            or not 0 <= int(seed) <= MAX_SEED:
+        raise ConfigError(f"{source}: key 'seed': {seed!r} is not a seed; give an integer "
+                          f"from 0 to 2**63 - 1", source=source, key="seed")
+    return int(seed)
+
+
 def run(scenario: Scenario, seed: int | None = None, *,
         progress: Callable[[int, int], None] | None = None) -> RunResult:
     """Simulate one closed-loop run.
@@ -90,7 +99,7 @@ def run(scenario: Scenario, seed: int | None = None, *,
         States, inputs, reference, wind, margins, solver statistics, events and metrics.
     """
     sc = scenario
-    seed = sc.seed if seed is None else int(seed)
+    seed = check_seed(sc.seed if seed is None else seed, sc.source)
     ss = np.random.SeedSequence(seed)
     env_rng, noise_rng = (np.random.default_rng(s) for s in ss.spawn(2))
     wind_spec = sc.wind

@@ -3,18 +3,24 @@
 from __future__ import annotations
 
 import math
+import sys
 import time
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from sailnav.io import atomic_write_text
-from sailnav.study.closedloop import run
-from sailnav.study.result import LOW_CONTROLLABILITY_DEG, RunResult
+from sailnav.errors import ConfigError
+from sailnav.io import RunFiles, atomic_write_text, ensure_writable
+from sailnav.study.closedloop import check_seed, run
+from sailnav.study.result import LOW_CONTROLLABILITY_DEG, RunResult, run_id_of
 from sailnav.study.scenario import Scenario, load_scenario
 
-__all__ = ["PAPER_CASES", "demo", "reproduce", "run_one", "scenario_path", "spread_seeds"]
+__all__ = ["PAPER_CASES", "demo", "prepare", "reproduce", "run_one", "scenario_path",
+           "spread_seeds"]
+
+MAX_SPREAD_SEEDS = 1000
+"""Most seeds ``sailnav reproduce --seeds`` runs per case."""
 
 PAPER_CASES = (
     "side_wind_deterministic", "side_wind_deterministic_waves", "side_wind_stochastic",
@@ -58,31 +64,57 @@ def _progress_bar(total: int, desc: str):  # noqa: ANN202
     return cb, bar
 
 
-def run_one(path: str | Path, seed: int | None = None, out: str | Path = "out/run",
-            controller: str | None = None, progress: bool = True,
-            jit: bool | None = None, animate: bool = False) -> RunResult:
-    """``sailnav run``: one run with a progress bar, a summary and the files."""
+def prepare(path: str | Path, controller: str | None = None,
+            jit: bool | None = None) -> Scenario:
+    """The scenario of ``path`` (a file or a shipped name) with the command's overrides."""
     sc = load_scenario(scenario_path(str(path)))
     changes: dict = {}
     if controller is not None:
         changes["controller"] = {"kind": controller}
     if jit is not None:
         changes.setdefault("controller", {})["nmpc"] = {"jit": jit}
-    if changes:
-        sc = sc.with_changes(**changes)
-    n = int(round(sc.duration / sc.sim.dt_control))
-    cb, bar = _progress_bar(n, sc.name) if progress else (None, None)
-    try:
-        res = run(sc, seed, progress=cb)
-    finally:
-        if bar is not None:
-            bar.close()
-    files = res.save(out)
-    res.plot(out)
-    if animate:
-        files["animation"] = res.animate(Path(out) / f"{sc.name}_seed{res.seed}.gif", every=2)
-    print(res.summary())
-    print("wrote " + ", ".join(str(p) for p in files.values()) + " and figures")
+    return sc.with_changes(**changes) if changes else sc
+
+
+def _checked_files(sc: Scenario, seed: int, out: Path, overwrite: bool) -> RunFiles:
+    """The run's files in ``out``, checked before computing (writable, nothing replaced)."""
+    run_id, identity = run_id_of(sc.resolved(), seed)
+    files = RunFiles(out, run_id, overwrite=overwrite, identity=identity)
+    files.check()
+    return files
+
+
+def _report(res: RunResult) -> None:
+    for w in res.warnings():
+        print(f"WARNING: {res.run_id}: {w}", file=sys.stderr, flush=True)
+
+
+def run_one(path: str | Path, seed: int | None = None, out: str | Path = "out/run",
+            controller: str | None = None, progress: bool = True,
+            jit: bool | None = None, animate: bool = False,
+            overwrite: bool = False) -> RunResult:
+    """``sailnav run``: one run with a progress bar, a summary and the files.
+
+    The output folder is checked (writable; no complete set of the same run replaced unless
+    ``overwrite``) before anything is computed, and the run's lock is held from then on.
+    The summary is printed before the files are written, so it survives a failed write.
+    """
+    sc = prepare(path, controller, jit)
+    seed = check_seed(sc.seed if seed is None else seed, sc.source)
+    files = _checked_files(sc, seed, Path(out), overwrite)
+    with files.claimed():
+        n = int(round(sc.duration / sc.sim.dt_control))
+        cb, bar = _progress_bar(n, sc.name) if progress else (None, None)
+        try:
+            res = run(sc, seed, progress=cb)
+        finally:
+            if bar is not None:
+                bar.close()
+        print(res.summary(), flush=True)
+        _report(res)
+        written = res.save(out, overwrite=overwrite, figures=True, animation=animate)
+    print("wrote " + ", ".join(str(p) for k, p in written.items()
+                               if not k.startswith("figure_")) + " and figures")
     return res
 
 
@@ -90,23 +122,9 @@ def _fmt(v: float, nd: int = 3) -> str:
     return "n/a" if v is None or not math.isfinite(v) else f"{v:.{nd}f}"
 
 
-def reproduce(out: str | Path = "out/reproduce", n_seeds: int = 1, progress: bool = True,
-              jit: bool | None = None) -> str:
-    """``sailnav reproduce``: the nine cases, our figure next to the paper's.
-
-    For each tracking case the path RMSE of the scenario's seed is reported; with
-    ``n_seeds > 1`` also its mean, standard deviation and range over that many derived
-    seeds. The comparison case runs both controllers.
-
-    Returns
-    -------
-    str
-        The Markdown table (also written to ``<out>/reproduce.md``).
-    """
-    out = Path(out)
-    rows = ["| case | paper | ours (stated seed) | spread over seeds | final distance (m) "
-            "| status |", "|---|---|---|---|---|---|"]
-    comparison: dict[str, list[RunResult]] = {}
+def _paper_runs(jit: bool | None) -> list[tuple[str, str, Scenario]]:
+    """(case, controller, scenario) of the paper's cases; the comparison with both."""
+    out = []
     for name in PAPER_CASES:
         sc = load_scenario(scenario_path(name))
         if jit is not None:
@@ -114,31 +132,64 @@ def reproduce(out: str | Path = "out/reproduce", n_seeds: int = 1, progress: boo
         kinds = ("baseline", "aware") if name == "comparison" else (sc.controller.kind,)
         for kind in kinds:
             s = sc.with_changes(controller={"kind": kind}) if kind != sc.controller.kind else sc
-            t0 = time.perf_counter()
-            main = run(s)
-            main.save(out / "runs", f"{name}_{kind}_seed{main.seed}")
-            main.plot(out / "figures", f"{name}_{kind}")
-            seeds = spread_seeds(s, n_seeds) if n_seeds > 1 else []
-            extra = [run(s, sd) for sd in seeds]
-            if name == "comparison":
-                comparison[kind] = [main, *extra]
-            key = "final_distance" if name == "comparison" else "rmse_path"
-            vals = np.array([r.metrics[key] for r in extra])
-            spread = (f"{vals.mean():.3f} +- {vals.std(ddof=1):.3f} "
-                      f"[{vals.min():.3f}, {vals.max():.3f}] (n={len(vals)})"
-                      if len(vals) > 1 else "-")
-            paper = s.paper.rmse
-            if name == "comparison":
-                paper = s.paper.final_distance if kind == "aware" \
-                    else s.paper.final_distance_baseline
-            label = f"{name} ({kind})"
-            what = "final distance" if name == "comparison" else "path RMSE"
-            rows.append(f"| {label} | {what} {_fmt(paper, 3)} m | {_fmt(main.metrics[key])} m "
-                        f"| {spread} | {_fmt(main.metrics['final_distance'], 2)} "
-                        f"| {main.status} |")
-            if progress:
-                print(f"{label}: {main.summary()} ({time.perf_counter() - t0:.1f} s)",
-                      flush=True)
+            out.append((name, kind, s))
+    return out
+
+
+def reproduce(out: str | Path = "out/reproduce", n_seeds: int = 1, progress: bool = True,
+              jit: bool | None = None, overwrite: bool = False
+              ) -> tuple[str, list[RunResult]]:
+    """``sailnav reproduce``: the nine cases, our figure next to the paper's.
+
+    For each tracking case the path RMSE of the scenario's seed is reported; with
+    ``n_seeds > 1`` also its mean, standard deviation and range over that many derived
+    seeds. The comparison case runs both controllers. Every stated-seed run is saved (with
+    its figures) under ``<out>/runs``; the output folder is checked for all of them before
+    the first run starts.
+
+    Returns
+    -------
+    tuple
+        The Markdown table (also written to ``<out>/reproduce.md``) and the stated-seed runs.
+    """
+    out = Path(out)
+    if not 1 <= n_seeds <= MAX_SPREAD_SEEDS:
+        raise ConfigError(f"--seeds {n_seeds}: give 1 to {MAX_SPREAD_SEEDS}", key="--seeds")
+    ensure_writable(out)
+    cases = _paper_runs(jit)
+    for _, _, s in cases:
+        _checked_files(s, s.seed, out / "runs", overwrite)
+    rows = ["| case | paper | ours (stated seed) | spread over seeds | final distance (m) "
+            "| status |", "|---|---|---|---|---|---|"]
+    comparison: dict[str, list[RunResult]] = {}
+    mains: list[RunResult] = []
+    for name, kind, s in cases:
+        t0 = time.perf_counter()
+        main = run(s)
+        _report(main)
+        main.save(out / "runs", overwrite=overwrite, figures=True)
+        mains.append(main)
+        seeds = spread_seeds(s, n_seeds) if n_seeds > 1 else []
+        extra = [run(s, sd) for sd in seeds]
+        if name == "comparison":
+            comparison[kind] = [main, *extra]
+        key = "final_distance" if name == "comparison" else "rmse_path"
+        vals = np.array([r.metrics[key] for r in extra])
+        spread = (f"{vals.mean():.3f} +- {vals.std(ddof=1):.3f} "
+                  f"[{vals.min():.3f}, {vals.max():.3f}] (n={len(vals)})"
+                  if len(vals) > 1 else "-")
+        paper = s.paper.rmse
+        if name == "comparison":
+            paper = s.paper.final_distance if kind == "aware" \
+                else s.paper.final_distance_baseline
+        label = f"{name} ({kind})"
+        what = "final distance" if name == "comparison" else "path RMSE"
+        rows.append(f"| {label} | {what} {_fmt(paper, 3)} m | {_fmt(main.metrics[key])} m "
+                    f"| {spread} | {_fmt(main.metrics['final_distance'], 2)} "
+                    f"| {main.status} |")
+        if progress:
+            print(f"{label}: {main.summary()} ({time.perf_counter() - t0:.1f} s)",
+                  flush=True)
     md = "\n".join([
         "# The paper's cases, reproduced",
         "",
@@ -163,16 +214,23 @@ def reproduce(out: str | Path = "out/reproduce", n_seeds: int = 1, progress: boo
                f"{a.metrics['min_distance']:.2f} m (a sailboat cannot stop: after the "
                "plan's arrival both sail on past the goal).\n")
     atomic_write_text(out / "reproduce.md", md)
-    return md
+    return md, mains
 
 
 def demo(out: str | Path = "out/demo", progress: bool = True) -> dict[str, RunResult]:
-    """``sailnav demo``: the comparison case, baseline vs controllability-aware."""
+    """``sailnav demo``: the comparison case, baseline vs controllability-aware.
+
+    The demo's folder is its own: a rerun replaces the demo's previous results of the same
+    identity (other files in the folder are never touched).
+    """
     out = Path(out)
     sc = load_scenario(scenario_path("comparison"))
+    runs = [(kind, label, sc.with_changes(controller={"kind": kind}))
+            for kind, label in (("baseline", "constraints off"), ("aware", "constraints on"))]
+    for _, _, s in runs:
+        _checked_files(s, s.seed, out, overwrite=True)
     results = {}
-    for kind, label in (("baseline", "constraints off"), ("aware", "constraints on")):
-        s = sc.with_changes(controller={"kind": kind})
+    for kind, label, s in runs:
         n = int(round(s.duration / s.sim.dt_control))
         cb, bar = _progress_bar(n, f"{kind}") if progress else (None, None)
         t0 = time.perf_counter()
@@ -181,8 +239,8 @@ def demo(out: str | Path = "out/demo", progress: bool = True) -> dict[str, RunRe
         finally:
             if bar is not None:
                 bar.close()
-        res.save(out, f"comparison_{kind}")
-        res.plot(out, f"comparison_{kind}")
+        _report(res)
+        res.save(out, overwrite=True, figures=True)
         results[kind] = res
         m = res.metrics
         print(f"{kind:8s} ({label}): final point ({m['final_x']:.2f}, {m['final_y']:.2f}) m, "

@@ -10,15 +10,43 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from sailnav.io import atomic_path, atomic_write_text, package_versions
+from sailnav.errors import OutputError
+from sailnav.exitcodes import FALLBACK_WARN_FRACTION, ExitCode
+from sailnav.io import (
+    RunFiles,
+    atomic_path,
+    atomic_write_text,
+    config_hash,
+    dumps_json,
+    package_versions,
+    verify_manifest,
+)
+from sailnav.io.runset import MANIFEST_SUFFIX
 from sailnav.model.yacht import STATE_NAMES, YachtModel
 
-__all__ = ["LOW_CONTROLLABILITY_DEG", "MARGIN_NAMES", "RunResult", "path_distance"]
+__all__ = ["LOW_CONTROLLABILITY_DEG", "MARGIN_NAMES", "RunResult", "path_distance", "run_id_of"]
 
 LOW_CONTROLLABILITY_DEG = 30.0
 """Half-width of the low-controllability zone around head to wind (the paper: +-30 deg)."""
 
 MARGIN_NAMES = ("sway", "yaw_rate", "roll", "surge")
+
+_NOT_IN_HASH = ("seed", "seeds", "description", "paper")
+"""Scenario keys that do not change a run's result, left out of its configuration hash."""
+
+
+def run_id_of(scenario: dict[str, Any], seed: int) -> tuple[str, dict[str, Any]]:
+    """A run's identity: ``<name>_<controller>_seed<seed>_<hash>`` and what it stands for.
+
+    ``scenario`` is the resolved scenario (``Scenario.resolved()``); the hash is taken over
+    it without the keys that do not change the result (the default seed and seed count, the
+    description and the paper's figures).
+    """
+    h = config_hash({k: v for k, v in scenario.items() if k not in _NOT_IN_HASH})
+    kind = scenario["controller"]["kind"]
+    run_id = f"{scenario['name']}_{kind}_seed{int(seed)}_{h}"
+    return run_id, {"scenario": scenario["name"], "controller": kind, "seed": int(seed),
+                    "config_hash": h}
 
 
 def path_distance(points: np.ndarray, path: np.ndarray) -> np.ndarray:
@@ -216,38 +244,123 @@ class RunResult:
         return m
 
     # ----------------------------------------------------------------- files
+    @property
+    def run_id(self) -> str:
+        """The run's identity, the stem of its files (see :func:`run_id_of`)."""
+        return run_id_of(self.scenario, self.seed)[0]
+
+    @property
+    def identity(self) -> dict[str, Any]:
+        """Scenario name, controller, seed and configuration hash of the run."""
+        return run_id_of(self.scenario, self.seed)[1]
+
     def to_dataset(self) -> xr.Dataset:
         """The per-step data with the scenario, seed, metrics, events and versions attached."""
         ds = self.data.copy()
         ds.attrs.update(
-            scenario=json.dumps(self.scenario), seed=int(self.seed), status=self.status,
-            message=self.message, metrics=json.dumps(self.metrics, default=float),
-            events=json.dumps(self.events), versions=json.dumps(package_versions()))
+            run_id=self.run_id, identity=dumps_json(self.identity),
+            scenario=dumps_json(self.scenario), seed=str(int(self.seed)), status=self.status,
+            message=self.message, metrics=dumps_json(self.metrics),
+            events=dumps_json(self.events), versions=dumps_json(package_versions()))
         ds["nominal"] = (("nominal_step", "nominal_field"), self.nominal)
         ds = ds.assign_coords(nominal_field=["t", "x", "y", "psi", "speed"])
         return ds
 
-    def save(self, folder: str | Path, stem: str | None = None) -> dict[str, Path]:
-        """Write ``<stem>.nc``, ``<stem>.csv`` (per step) and ``<stem>.json`` atomically."""
-        folder = Path(folder)
-        stem = stem or f"{self.scenario['name']}_seed{self.seed}"
-        nc, csv, js = (folder / f"{stem}{ext}" for ext in (".nc", ".csv", ".json"))
-        with atomic_path(nc) as tmp:
+    def _write_netcdf(self, path: Path) -> Path:
+        with atomic_path(path) as tmp:
             self.to_dataset().to_netcdf(tmp)
-        with atomic_path(csv) as tmp:
+        return path
+
+    def _write_csv(self, path: Path) -> Path:
+        with atomic_path(path) as tmp:
             per_step = self.data.drop_vars([v for v in self.data.data_vars
                                             if "horizon" in self.data[v].dims])
             per_step.drop_dims("horizon", errors="ignore").to_dataframe().to_csv(tmp)
-        atomic_write_text(js, json.dumps({"scenario": self.scenario, "seed": self.seed,
-                                          "status": self.status, "metrics": self.metrics,
-                                          "events": self.events,
-                                          "versions": package_versions()},
-                                         indent=2, default=float))
-        return {"netcdf": nc, "csv": csv, "json": js}
+        return path
+
+    def _write_json(self, path: Path) -> Path:
+        return atomic_write_text(path, dumps_json({
+            "run_id": self.run_id, "identity": self.identity, "scenario": self.scenario,
+            "seed": self.seed, "status": self.status, "message": self.message,
+            "metrics": self.metrics, "events": self.events, "versions": package_versions()},
+            indent=2))
+
+    def output_files(self, folder: str | Path, stem: str | None = None) -> RunFiles:
+        """The :class:`~sailnav.io.RunFiles` this run writes into ``folder``."""
+        return RunFiles(Path(folder), stem or self.run_id, identity=self.identity)
+
+    def save(self, folder: str | Path, stem: str | None = None, *, overwrite: bool = False,
+             figures: bool = False, animation: bool = False) -> dict[str, Path]:
+        """Write the run's files into ``folder``, the manifest last.
+
+        ``<stem>.nc`` (everything), ``<stem>.csv`` (per step), ``<stem>.json`` (scenario,
+        seed, status, metrics, events, versions), with ``figures`` the PNG/SVG figures and
+        with ``animation`` a GIF, then ``<stem>.manifest.json`` listing them with sizes and
+        SHA-256. ``stem`` defaults to the run's identity (:attr:`run_id`).
+
+        Raises
+        ------
+        sailnav.errors.OutputError
+            A complete set of this run exists and ``overwrite`` is off; another process is
+            writing it; or a file could not be written. In the last case the files written
+            completely are kept and named (``kept``) and no manifest is written, so the set
+            reads as partial.
+        """
+        files = self.output_files(folder, stem)
+        files.overwrite = overwrite
+        folder = files.folder
+        with files.claimed():
+            files.begin()
+            written: dict[str, Path] = {}
+            failed: dict[str, str] = {}
+            jobs = [("netcdf", lambda: self._write_netcdf(files.path(".nc"))),
+                    ("csv", lambda: self._write_csv(files.path(".csv"))),
+                    ("json", lambda: self._write_json(files.path(".json")))]
+            if figures:
+                jobs.append(("figures", lambda: self._write_figures(folder, files.run_id)))
+            if animation:
+                jobs.append(("animation", lambda: self.animate(files.path(".gif"), every=2)))
+            for kind, job in jobs:
+                try:
+                    got = job()
+                except OSError as exc:
+                    failed[kind] = exc.strerror or str(exc)
+                    continue
+                if isinstance(got, dict):
+                    written.update(got)
+                else:
+                    written[kind] = got
+            if failed:
+                what = "; ".join(f"{k}: {v}" for k, v in failed.items())
+                raise OutputError(f"{folder}: run {files.run_id}: could not write {what}",
+                                  path=folder, kept=list(written.values()))
+            written["manifest"] = files.finish(written, self.status)
+        return written
+
+    def _write_figures(self, folder: Path, stem: str) -> dict[str, Path]:
+        figs = self.plot(folder, stem)
+        out: dict[str, Path] = {}
+        for k in figs:
+            for ext in (".png", ".svg"):
+                p = folder / f"{stem}_{k}{ext}"
+                if p.exists():
+                    out[f"figure_{k}{ext}"] = p
+        return out
 
     @classmethod
-    def load(cls, path: str | Path) -> RunResult:
-        """Read a result written by :meth:`save` (the ``.nc`` file)."""
+    def load(cls, path: str | Path, verify: bool = True) -> RunResult:
+        """Read a result written by :meth:`save` (the ``.nc`` file).
+
+        With ``verify`` the set's manifest must exist and match the files (a partial or
+        mixed set is refused with ``ValueError``).
+        """
+        path = Path(path)
+        if verify:
+            man = path.with_name(path.name.removesuffix(".nc") + MANIFEST_SUFFIX)
+            problems = verify_manifest(man)
+            if problems:
+                raise ValueError(f"{path}: not a complete run set: " + "; ".join(problems)
+                                 + " (pass verify=False to read it anyway)")
         with xr.open_dataset(path) as ds:
             ds = ds.load()
         nominal = ds["nominal"].values
@@ -255,10 +368,43 @@ class RunResult:
                                                                    errors="ignore")
         attrs = dict(data.attrs)
         data.attrs = {}
-        return cls(data=data, metrics=json.loads(attrs["metrics"]),
+
+        def nan_for_null(d: dict) -> dict:
+            return {k: (float("nan") if v is None else v) for k, v in d.items()}
+
+        return cls(data=data, metrics=nan_for_null(json.loads(attrs["metrics"])),
                    events=json.loads(attrs["events"]), scenario=json.loads(attrs["scenario"]),
                    seed=int(attrs["seed"]), status=attrs["status"],
                    message=attrs.get("message", ""), nominal=nominal)
+
+    # ------------------------------------------------------------- outcome
+    @property
+    def fallback_share(self) -> float:
+        """Share of the control steps on which the controller fell back (0 to 1)."""
+        n = max(len(self.data.time) - 1, 1)
+        return float(self.metrics.get("fallbacks", 0)) / n
+
+    def warnings(self) -> list[str]:
+        """What a user must not miss about this run (abnormal end, failing controller)."""
+        out = []
+        if self.status not in ("completed", "arrived"):
+            out.append(f"run ended abnormally: {self.status}"
+                       + (f" ({self.message})" if self.message else ""))
+        share = self.fallback_share
+        if share > FALLBACK_WARN_FRACTION:
+            out.append(f"the controller fell back on {self.metrics.get('fallbacks', 0)} of "
+                       f"{len(self.data.time) - 1} control steps ({share:.0%}, above "
+                       f"{FALLBACK_WARN_FRACTION:.0%}): its solver failed, the inputs are "
+                       "not the NMPC's")
+        return out
+
+    def exit_code(self) -> ExitCode:
+        """How the run ended, as a process exit status (see :mod:`sailnav.exitcodes`)."""
+        if self.status not in ("completed", "arrived"):
+            return ExitCode.ABNORMAL
+        if self.fallback_share > FALLBACK_WARN_FRACTION:
+            return ExitCode.CONTROLLER
+        return ExitCode.OK
 
     # ---------------------------------------------------------------- output
     def summary(self) -> str:

@@ -16,10 +16,12 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from sailnav.control.settings import NMPCSettings
 from sailnav.errors import ConfigError, load_toml, validate_mapping
+from sailnav.io.names import SafeName
 from sailnav.wind.spec import WaveSpec, WindSpec
 
 __all__ = [
     "CONTROLLER_KINDS",
+    "MAX_SEED",
     "ControllerSpec",
     "GoalSpec",
     "LOSSettings",
@@ -31,6 +33,9 @@ __all__ = [
     "StartSpec",
     "load_scenario",
 ]
+
+MAX_SEED = 2**63 - 1
+"""Largest run seed (seeds are stored as signed 64-bit integers in the result files)."""
 
 CONTROLLER_KINDS = ("baseline", "aware", "los")
 """``baseline``: the paper's NMPC (eq 2); ``aware``: the controllability-aware NMPC (eq 20);
@@ -102,7 +107,7 @@ class PlannerSpec(_Strict):
     dr: Pos = 0.5
     dtheta_deg: Annotated[float, Field(gt=0, le=22.5)] = 0.72
     controls: Literal["table"] | Annotated[int, Field(ge=3, le=721)] = 72
-    polar: str = "model"
+    polar: Annotated[str, Field(min_length=1, max_length=4096)] = "model"
     rule: Literal["nearest", "majority"] = "majority"
     switch_motion: Literal["hold", "coast"] = "coast"
 
@@ -194,11 +199,11 @@ class PaperFigures(_Strict):
 class Scenario(_Strict):
     """One closed-loop case. A run is a pure function of (scenario, seed)."""
 
-    name: str
+    name: SafeName
     description: str = ""
-    boat: str = "xiao_jouffroy_12m"
+    boat: Annotated[str, Field(min_length=1, max_length=4096)] = "xiao_jouffroy_12m"
     duration: Annotated[float, Field(gt=0, le=3600)]
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(ge=0, le=MAX_SEED)] = 0
     seeds: Annotated[int, Field(ge=1, le=100000)] = 10
     start: StartSpec
     goal: GoalSpec
@@ -257,8 +262,58 @@ def _merge(a: dict, b: dict) -> dict:
     return out
 
 
+def _is_shipped_name(value: str) -> bool:
+    return "/" not in value and "\\" not in value and not value.endswith((".toml", ".pol"))
+
+
+def _resolve_file(value: str, base: Path, source: str, key: str, kind: str) -> str:
+    """``value`` (a shipped name, or a path relative to the scenario file) as a checked path."""
+    if _is_shipped_name(value):
+        return value
+    p = Path(value).expanduser()
+    if not p.is_absolute():
+        p = base / p
+    if not p.is_file():
+        what = "is a folder" if p.is_dir() else "does not exist"
+        raise ConfigError(f"{source}: key '{key}': {kind} {p} {what} (a relative path is read "
+                          "from the scenario file's folder)", source=source, key=key)
+    return str(p)
+
+
+def resolve_files(sc: Scenario, base: Path) -> Scenario:
+    """The scenario with ``boat`` and ``planner.polar`` checked and made absolute.
+
+    A shipped name stays as it is; a path is read relative to ``base`` (the folder of the
+    file that names it) and must be a file that loads. The boat file and the polar are
+    validated here, so a bad one is reported at load, naming the scenario and the key.
+    """
+    from sailnav.model.params import load_boat
+
+    src = sc.source
+    boat = _resolve_file(sc.boat, base, src, "boat", "boat file")
+    try:
+        load_boat(boat)
+    except ConfigError as exc:
+        raise ConfigError(f"{src}: key 'boat':\n{exc}", source=src, key="boat") from None
+    updates: dict[str, Any] = {"boat": boat}
+    if sc.planner.polar != "model":
+        from sailnav.planner import load_polar
+
+        pol = _resolve_file(sc.planner.polar, base, src, "planner.polar", "polar file")
+        try:
+            load_polar(pol)
+        except ConfigError as exc:
+            raise ConfigError(f"{src}: key 'planner.polar':\n{exc}", source=src,
+                              key="planner.polar") from None
+        updates["planner"] = sc.planner.model_copy(update={"polar": pol})
+    return sc.model_copy(update=updates)
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario file.
+
+    Relative ``boat`` and ``planner.polar`` paths are read from the scenario file's folder;
+    both files are checked here (:func:`resolve_files`).
 
     Raises
     ------
@@ -270,4 +325,5 @@ def load_scenario(path: str | Path) -> Scenario:
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: not a TOML table", source=str(path))
     sc = validate_mapping(Scenario, data, str(path))
-    return sc.model_copy(update={"source": str(path)})
+    sc = sc.model_copy(update={"source": str(path)})
+    return resolve_files(sc, path.resolve().parent)

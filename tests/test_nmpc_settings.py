@@ -28,7 +28,7 @@ BAD = [
     ({"delta_r_max": 0.0}, "delta_r_max", "greater than 0"),
     ({"constraints": {"eps_v": -0.01}}, "constraints.eps_v", "greater than 0"),
     ({"constraints": {"form": "cubed"}}, "constraints.form", "'sign_locked', 'squared'"),
-    ({"constraints": {"scales": {"heave": 1.0}}}, "constraints.scales.heave.[key]", "'sway'"),
+    ({"constraints": {"scales": {"heave": 1.0}}}, "constraints.scales.heave", "'sway'"),
     ({"dt": -0.2}, "dt", "greater than 0"),
     ({"horizn": 10}, "horizn", "unknown key"),
 ]

@@ -56,26 +56,45 @@ class OutputError(RuntimeError):
         self.kept = list(kept or [])
 
 
+_TYPE_LABELS = {"str", "int", "float", "bool", "none", "dict", "list", "tuple", "is-instance"}
+
+
+def _is_member_label(part: object) -> bool:
+    """Whether a location part names a union member (``literal['wind']``, ``float``, ...)."""
+    if not isinstance(part, str):
+        return False
+    return part in _TYPE_LABELS or any(c in part for c in "[]-'\" ")
+
+
+def _clean_key(loc: tuple) -> str:
+    return ".".join(str(p) for p in loc if not _is_member_label(p)) or "<root>"
+
+
 def format_validation_error(err: ValidationError, source: str) -> ConfigError:
     """Turn a pydantic ``ValidationError`` into a :class:`ConfigError` listing every problem.
 
-    Each line reads ``<source>: key '<a.b.c>': <what is wrong> (got <value>)``.
+    Each line reads ``<source>: key '<a.b.c>': <what is wrong> (got <value>)``. The
+    alternatives of a union (``"wind"`` or a number) are reported on one line for the key,
+    without pydantic's member labels.
     """
-    lines = []
-    first_key = None
+    grouped: dict[str, list[str]] = {}
+    got_of: dict[str, str] = {}
     for e in err.errors():
-        key = ".".join(str(p) for p in e["loc"]) or "<root>"
-        first_key = first_key or key
+        key = _clean_key(tuple(e["loc"]))
         msg = e["msg"]
         if e["type"] == "extra_forbidden":
             msg = "unknown key (check the spelling; allowed keys are the documented ones)"
         elif e["type"] == "missing":
             msg = "missing required key"
-        got = e.get("input")
-        got_s = "" if e["type"] in ("missing", "extra_forbidden") else f" (got {got!r})"
-        if len(got_s) > 80:
-            got_s = got_s[:77] + "...)"
-        lines.append(f"{source}: key '{key}': {msg}{got_s}")
+        msgs = grouped.setdefault(key, [])
+        if msg not in msgs:
+            msgs.append(msg)
+        if e["type"] not in ("missing", "extra_forbidden") and key not in got_of:
+            got_s = f" (got {e.get('input')!r})"
+            got_of[key] = got_s if len(got_s) <= 80 else got_s[:77] + "...)"
+    lines = [f"{source}: key '{key}': {' or '.join(msgs)}{got_of.get(key, '')}"
+             for key, msgs in grouped.items()]
+    first_key = next(iter(grouped), None)
     return ConfigError("\n".join(lines), source=source, key=first_key)
 
 

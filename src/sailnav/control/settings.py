@@ -33,6 +33,14 @@ shifted warm start; the interior-point solvers take many cheap ones."""
 
 NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+Weight = Annotated[float, Field(ge=0, le=1e6, allow_inf_nan=False)]
+"""A cost weight: 0 to 1e6 (beyond that the NLP's scaling breaks down)."""
+Tol = Annotated[float, Field(gt=0, le=1.0, allow_inf_nan=False)]
+
+
+def _upto(hi: float, gt: bool = False) -> object:
+    return Annotated[float, Field(**({"gt": 0} if gt else {"ge": 0}), le=hi,
+                                  allow_inf_nan=False)]
 Family = Literal["sway", "yaw_rate", "roll", "surge"]
 
 
@@ -48,15 +56,15 @@ class Weights(_Strict):
     ``terminal`` multiplies the tracking weights at the last node.
     """
 
-    x: NonNeg = 1.0
-    y: NonNeg = 1.0
-    psi: NonNeg = 20.0
-    speed: NonNeg = 1.0
-    delta_r: NonNeg = 1.0
-    delta_s_bar: NonNeg = 0.0
-    rate_delta_r: NonNeg = 5.0
-    rate_delta_s_bar: NonNeg = 5.0
-    terminal: NonNeg = 5.0
+    x: Weight = 1.0
+    y: Weight = 1.0
+    psi: Weight = 20.0
+    speed: Weight = 1.0
+    delta_r: Weight = 1.0
+    delta_s_bar: Weight = 0.0
+    rate_delta_r: Weight = 5.0
+    rate_delta_s_bar: Weight = 5.0
+    terminal: Weight = 5.0
 
 
 class ConstraintSettings(_Strict):
@@ -120,20 +128,20 @@ class ConstraintSettings(_Strict):
     yaw_rate: bool = True
     roll: bool = True
     surge: bool = True
-    eps_v: Pos = 0.005
-    eps_r: Pos = 0.002
+    eps_v: _upto(1.0, gt=True) = 0.005
+    eps_r: _upto(1.0, gt=True) = 0.002
     form: Literal["sign_locked", "squared", "abs"] = "sign_locked"
     sign_rule: Literal["receding", "measured"] = "receding"
-    sign_band_deg: NonNeg = 0.5
-    sign_lookahead: NonNeg = 2.0
-    sway_turn_deg: NonNeg | None = 5.0
+    sign_band_deg: _upto(90.0) = 0.5
+    sign_lookahead: _upto(60.0) = 2.0
+    sway_turn_deg: _upto(180.0) | None = 5.0
     during_tack: Literal["suspend", "keep"] = "suspend"
-    tack_pad: NonNeg = 1.0
+    tack_pad: _upto(60.0) = 1.0
     soft: bool = True
-    slack_l1: NonNeg = 100.0
-    slack_l2: NonNeg = 10.0
+    slack_l1: _upto(1e8) = 100.0
+    slack_l2: _upto(1e8) = 10.0
     resistance: Literal["table", "cubic"] = "table"
-    scales: dict[Family, Pos] = Field(default_factory=dict)
+    scales: dict[Family, _upto(1e6, gt=True)] = Field(default_factory=dict)
 
 
 MAX_HORIZON = 50
@@ -222,7 +230,7 @@ class NMPCSettings(_Strict):
         The controllability constraints; ``None`` gives the baseline NMPC (paper's eq 2).
     """
 
-    dt: Pos = 0.2
+    dt: _upto(2.0, gt=True) = 0.2
     horizon: Annotated[int, Field(ge=1, le=MAX_HORIZON)] = 10
     rk4_steps: Annotated[int, Field(ge=1, le=20)] = 1
     solver: Literal["sqpmethod", "fatrop", "ipopt", "rti"] = "sqpmethod"
@@ -230,20 +238,20 @@ class NMPCSettings(_Strict):
     max_iter: Annotated[int, Field(ge=1, le=1000)] | None = None
     max_iter_cold: Annotated[int, Field(ge=1, le=1000)] | None = None
     line_search_steps: Annotated[int, Field(ge=1, le=100)] = 10
-    tol: Pos = 1e-4
-    tol_du: Pos = 1e-3
-    min_step: Pos = 1e-4
-    accept_tol: Pos = 2e-2
-    rti_accept_tol: Pos = 5e-2
+    tol: Tol = 1e-4
+    tol_du: Tol = 1e-3
+    min_step: Tol = 1e-4
+    accept_tol: _upto(10.0, gt=True) = 2e-2
+    rti_accept_tol: _upto(10.0, gt=True) = 5e-2
     hessian: Literal["exact", "euler", "gauss-newton"] = "euler"
     jit: bool = False
     weights: Weights = Weights()
     delta_r_max: Annotated[float, Field(gt=0, le=1.5708)] = 1.0471975511965976
     delta_s_bar_min: Annotated[float, Field(ge=0, le=1.5708)] = 0.0
     delta_s_bar_max: Annotated[float, Field(gt=0, le=1.5708)] = 1.5707963267948966
-    terminal_radius: Pos = 5.0
+    terminal_radius: _upto(1000.0, gt=True) = 5.0
     angle_term: Literal["heading", "course"] = "heading"
-    leeway_speed: Pos = 0.5
+    leeway_speed: _upto(10.0, gt=True) = 0.5
     wind: Literal["hold", "forecast"] = "hold"
     constraints: ConstraintSettings | None = None
 

@@ -44,6 +44,10 @@ CONTROLLER_KINDS = ("baseline", "aware", "los")
 Real = Annotated[float, Field(allow_inf_nan=False)]
 Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+DOMAIN = 1.0e4
+"""Half-width (m) of the square that holds start and goal: the plant's domain radius."""
+Coord = Annotated[float, Field(ge=-DOMAIN, le=DOMAIN, allow_inf_nan=False)]
+Angle = Annotated[float, Field(ge=-720.0, le=720.0, allow_inf_nan=False)]
 
 
 class _Strict(BaseModel):
@@ -60,9 +64,9 @@ class StartSpec(_Strict):
     rates.
     """
 
-    x: Real = 0.0
-    y: Real = 0.0
-    heading_deg: Real
+    x: Coord = 0.0
+    y: Coord = 0.0
+    heading_deg: Angle
     speed: Annotated[float, Field(ge=0, le=15)] = 2.0
     steady: bool = False
 
@@ -70,8 +74,8 @@ class StartSpec(_Strict):
 class GoalSpec(_Strict):
     """Goal: NED position (m) and the arrival radius (m, also the planner's target)."""
 
-    x: Real
-    y: Real
+    x: Coord
+    y: Coord
     radius: Annotated[float, Field(gt=0, le=100)] = 3.0
 
 
@@ -100,11 +104,13 @@ class PlannerSpec(_Strict):
     mode: Literal["rollout", "online"] = "rollout"
     timing: Literal["time", "progress"] = "time"
     reference_wind: Literal["realised", "forecast", "planner"] = "realised"
-    r_max: Pos = 160.0
-    tack_time: Pos = 6.0
-    drift: Literal["wind"] | Real = "wind"
-    volatility: Literal["wind"] | NonNeg = "wind"
-    dr: Pos = 0.5
+    r_max: Annotated[float, Field(gt=0, le=3 * DOMAIN, allow_inf_nan=False)] = 160.0
+    tack_time: Annotated[float, Field(gt=0, le=600, allow_inf_nan=False)] = 6.0
+    drift: Literal["wind"] | Annotated[float, Field(ge=-1.0, le=1.0,
+                                                    allow_inf_nan=False)] = "wind"
+    volatility: Literal["wind"] | Annotated[float, Field(ge=0, le=2.0,
+                                                         allow_inf_nan=False)] = "wind"
+    dr: Annotated[float, Field(gt=0, le=50, allow_inf_nan=False)] = 0.5
     dtheta_deg: Annotated[float, Field(gt=0, le=22.5)] = 0.72
     controls: Literal["table"] | Annotated[int, Field(ge=3, le=721)] = 72
     polar: Annotated[str, Field(min_length=1, max_length=4096)] = "model"
@@ -133,13 +139,13 @@ class LOSSettings(_Strict):
     from now to ``lookahead`` seconds ahead, re-taken every step).
     """
 
-    corridor: Pos = 8.0
+    corridor: Annotated[float, Field(gt=0, le=1000, allow_inf_nan=False)] = 8.0
     gamma_inf_deg: Annotated[float, Field(gt=0, lt=90)] = 45.0
     zeta_deg: Annotated[float, Field(gt=0, lt=90)] = 55.0
     delta_r_max_deg: Annotated[float, Field(gt=0, le=90)] = 45.0
     beta_deg: Annotated[float, Field(gt=0, lt=90)] = 45.0
     line: Literal["ends", "lookahead"] = "ends"
-    lookahead: Pos = 5.0
+    lookahead: Annotated[float, Field(gt=0, le=600, allow_inf_nan=False)] = 5.0
 
 
 class ControllerSpec(_Strict):
@@ -182,8 +188,8 @@ class SimSpec(_Strict):
 class MeasurementSpec(_Strict):
     """The wind the controller measures: the true wind at the boat plus optional noise."""
 
-    wind_speed_noise: NonNeg = 0.0
-    wind_direction_noise_deg: NonNeg = 0.0
+    wind_speed_noise: Annotated[float, Field(ge=0, le=10, allow_inf_nan=False)] = 0.0
+    wind_direction_noise_deg: Annotated[float, Field(ge=0, le=180, allow_inf_nan=False)] = 0.0
 
 
 class PaperFigures(_Strict):

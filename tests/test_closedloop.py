@@ -197,7 +197,7 @@ def test_reference_rolled_out_in_the_forecast_wind_is_seed_independent():
 
 
 def test_planner_reference_wind_turns_at_the_planners_drift():
-    from sailnav.study.closedloop import _reference_wind
+    from sailnav.loop.environment import reference_wind as _reference_wind
 
     sc = load_scenario(scenario_path("comparison"))
     sc = sc.with_changes(wind={"drift": 0.0}, planner={"reference_wind": "planner",

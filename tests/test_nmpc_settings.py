@@ -91,7 +91,7 @@ def test_cold_solves_get_the_cold_cap_and_the_line_search_its_steps():
 def test_margin_minima_keep_their_family_columns():
     import numpy as np
 
-    from sailnav.study.closedloop import _margin_minima
+    from sailnav.loop.recorder import _margin_minima
 
     m = np.array([[3.0, 1.0], [2.0, 5.0]])  # rows: stages; columns: roll, surge
     out = _margin_minima(m, ("roll", "surge"))

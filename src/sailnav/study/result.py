@@ -162,6 +162,7 @@ class RunResult:
             ref_psi=("time", pad(ref[:, 2])), ref_speed=("time", pad(ref[:, 3])),
             aw_angle=("time", aw), sail_angle=("time", sail_angle),
             solve_time=("time", pad(records["solve_time"])),
+            step_time=("time", pad(records.get("step_time", np.full(n, np.nan)))),
             iterations=("time", pad(records["iterations"])),
             solve_success=("time", pad(np.asarray(records["success"], dtype=float))),
             fallback=("time", pad(np.asarray(records["fallback"], dtype=float))),
@@ -215,6 +216,8 @@ class RunResult:
         low = np.abs(np.rad2deg(ds.aw_angle.values[:-1])) < LOW_CONTROLLABILITY_DEG
         st = ds.solve_time.values[:-1] * 1e3
         st = st[np.isfinite(st)]
+        sp = ds.step_time.values[:-1] * 1e3 if "step_time" in ds else np.array([])
+        sp = sp[np.isfinite(sp)]
         m: dict[str, Any] = {
             "controller": controller,
             "status": self.status,
@@ -236,6 +239,9 @@ class RunResult:
             "solve_ms_median": float(np.median(st)) if st.size else np.nan,
             "solve_ms_p95": float(np.percentile(st, 95)) if st.size else np.nan,
             "solve_ms_max": float(st.max()) if st.size else np.nan,
+            "step_ms_median": float(np.median(sp)) if sp.size else np.nan,
+            "step_ms_p95": float(np.percentile(sp, 95)) if sp.size else np.nan,
+            "step_ms_max": float(sp.max()) if sp.size else np.nan,
             "wall_time": float(wall_time),
         }
         for name in MARGIN_NAMES:

@@ -1,0 +1,86 @@
+"""The closed loop's recorder: one preallocated row per control step."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from sailnav.control.base import StepInfo
+from sailnav.study.result import MARGIN_NAMES
+
+__all__ = ["Recorder"]
+
+
+def _margin_minima(margins: np.ndarray | None, families: tuple[str, ...]) -> np.ndarray:
+    """Smallest predicted margin of each of the four families (NaN: family off)."""
+    out = np.full(len(MARGIN_NAMES), np.nan)
+    if margins is not None and np.size(margins):
+        mins = np.min(np.asarray(margins), axis=0)
+        for j, f in enumerate(families[: len(mins)]):
+            out[MARGIN_NAMES.index(f)] = mins[j]
+    return out
+
+
+class Recorder:
+    """Per-step records of a closed-loop run in preallocated arrays.
+
+    Parameters
+    ----------
+    n_steps
+        Control steps at most.
+    horizon
+        The controller's horizon (the predicted path has ``horizon + 1`` points).
+    families
+        The margin families the controller reports, in its column order.
+    """
+
+    def __init__(self, n_steps: int, horizon: int, families: tuple[str, ...]):
+        self.n = 0
+        self.families = tuple(families)
+        self.t = np.zeros(n_steps)
+        self.x = np.zeros((n_steps, 8))
+        self.u = np.zeros((n_steps, 2))
+        self.wind = np.zeros((n_steps, 2))
+        self.wind_meas = np.zeros((n_steps, 2))
+        self.ref = np.zeros((n_steps, 4))
+        self.solve_time = np.zeros(n_steps)
+        self.iterations = np.zeros(n_steps)
+        self.success = np.zeros(n_steps, dtype=bool)
+        self.fallback = np.zeros(n_steps, dtype=bool)
+        self.max_slack = np.zeros(n_steps)
+        self.cost = np.zeros(n_steps)
+        self.step_time = np.zeros(n_steps)
+        self.pred_margin_min = np.full((n_steps, len(MARGIN_NAMES)), np.nan)
+        self.predicted = np.full((n_steps, horizon + 1, 2), np.nan)
+
+    def add(self, t: float, x: np.ndarray, u: np.ndarray, wind: np.ndarray,
+            wind_meas: np.ndarray, ref: np.ndarray, info: StepInfo,
+            step_time: float = float("nan")) -> None:
+        """Record one control step (``step_time``: the whole step as the loop timed it)."""
+        k = self.n
+        self.t[k] = t
+        self.x[k] = x
+        self.u[k] = np.asarray(u, dtype=float)[:2]
+        self.wind[k] = wind
+        self.wind_meas[k] = wind_meas
+        self.ref[k] = ref
+        self.solve_time[k] = info.solve_time
+        self.iterations[k] = info.iterations
+        self.success[k] = info.success
+        self.fallback[k] = info.fallback
+        self.max_slack[k] = info.max_slack
+        self.cost[k] = info.cost
+        self.step_time[k] = step_time
+        if info.predicted is not None:
+            p_xy = np.asarray(info.predicted)[: self.predicted.shape[1], :2]
+            self.predicted[k, : len(p_xy)] = p_xy
+        self.pred_margin_min[k] = _margin_minima(info.margins, self.families)
+        self.n = k + 1
+
+    def records(self) -> dict[str, Any]:
+        """The recorded rows (only the steps taken), by name."""
+        n = self.n
+        return {k: getattr(self, k)[:n] for k in (
+            "t", "x", "u", "wind", "wind_meas", "ref", "solve_time", "iterations", "success",
+            "fallback", "max_slack", "cost", "step_time", "pred_margin_min", "predicted")}

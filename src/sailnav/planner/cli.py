@@ -17,35 +17,92 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
-from pathlib import Path
+from collections.abc import Callable
 
 import numpy as np
 
 from sailnav.errors import ConfigError
+from sailnav.exitcodes import ExitCode
 from sailnav.io import atomic_path, atomic_write_text, package_versions
 from sailnav.planner.montecarlo import simulate
-from sailnav.planner.problem import PlannerProblem
+from sailnav.planner.problem import (
+    DEFAULT_MAX_MEMORY_MB,
+    MAX_DRIFT,
+    MAX_VOLATILITY,
+    PlannerProblem,
+)
+from sailnav.planner.result import PlanResult
 from sailnav.planner.solver import solve
+from sailnav.sim.output import check_output_folder, json_safe
 
 __all__ = ["build_parser", "plan_main"]
 
 
+MAX_SEED = 2**63 - 1
+"""Largest accepted ``--seed``."""
+
+MAX_PATHS = 10_000_000
+"""Largest accepted ``--mc``."""
+
+MAX_MC_STEPS = 1.0e10
+"""Largest accepted total number of Monte Carlo time steps (paths x steps per path)."""
+
+MAX_GRANULARITY = 1000
+"""Largest accepted ``--reference`` (the memory limit usually refuses far less)."""
+
+
+def _number(lo: float, hi: float, *, lo_open: bool = False, integer: bool = False
+            ) -> Callable[[str], float]:
+    """An argparse type: a finite number in ``[lo, hi]`` (``(lo, hi]`` if ``lo_open``)."""
+    left = "(" if lo_open else "["
+    kind = "an integer" if integer else "a finite number"
+    allowed = f"{kind} in {left}{lo:g}, {hi:g}]"
+    if integer and hi == MAX_SEED:
+        allowed = f"{kind} in [{lo:g}, 2**63 - 1]"
+
+    def parse(text: str) -> float:
+        try:
+            val = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {kind}; allowed: "
+                                             f"{allowed}") from None
+        ok = math.isfinite(val) and (lo < val if lo_open else lo <= val) and val <= hi
+        if not ok:
+            raise argparse.ArgumentTypeError(f"{text!r} is out of range; allowed: {allowed}")
+        return val
+
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
-    """Argument parser of ``sailnav plan``."""
+    """Argument parser of ``sailnav plan``; every option is range-checked (exit code 2)."""
     p = argparse.ArgumentParser(prog="sailnav plan", description="Solve a stochastic "
                                 "minimum-expected-time sailing problem and write the plan.")
     p.add_argument("config", nargs="?", help="TOML file with a [planner] table")
-    p.add_argument("--reference", type=int, metavar="G", help="the authors' non-dimensional "
-                   "reference problem at granularity G (instead of a file)")
-    p.add_argument("--sigma", type=float, help="override the volatility (rad/sqrt(s))")
-    p.add_argument("--drift", type=float, help="override the drift a (rad/s)")
+    p.add_argument("--reference", type=_number(1, MAX_GRANULARITY, integer=True), metavar="G",
+                   help="the authors' non-dimensional reference problem at granularity G, "
+                   f"an integer in [1, {MAX_GRANULARITY}] (instead of a file)")
+    p.add_argument("--sigma", type=_number(0.0, MAX_VOLATILITY), help="override the "
+                   f"volatility (rad/sqrt(s)), in [0, {MAX_VOLATILITY:g}]")
+    p.add_argument("--drift", type=_number(-MAX_DRIFT, MAX_DRIFT), help="override the drift a "
+                   f"(rad/s), in [-{MAX_DRIFT:g}, {MAX_DRIFT:g}] (the solver may allow less: "
+                   "at most a turn of pi/8 per move)")
+    p.add_argument("--max-memory", type=_number(0.0, 1.0e7, lo_open=True), metavar="MB",
+                   help="override solver.max_memory_mb: refuse a grid above this estimate "
+                   f"(default {DEFAULT_MAX_MEMORY_MB:g} MB)")
     p.add_argument("--out", default="out/plan", help="output folder (default: out/plan)")
-    p.add_argument("--mc", type=int, default=0, metavar="N", help="simulate N Monte Carlo paths")
-    p.add_argument("--start", type=float, nargs=3, metavar=("R", "THETA", "TACK"),
-                   help="start of the Monte Carlo paths (default: 0.9 r_max, 0, 1)")
-    p.add_argument("--dt", type=float, help="Monte Carlo time step (default: dr / (10 s_max))")
-    p.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (default 0)")
+    p.add_argument("--mc", type=_number(0, MAX_PATHS, integer=True), default=0, metavar="N",
+                   help=f"simulate N Monte Carlo paths, in [0, {MAX_PATHS}]")
+    p.add_argument("--start", type=_number(-1.0e7, 1.0e7), nargs=3,
+                   metavar=("R", "THETA", "TACK"), help="start of the Monte Carlo paths "
+                   "(default: 0.9 r_max, 0, 1); R in (target_radius, r_max], TACK 1 or 2")
+    p.add_argument("--dt", type=_number(0.0, 1.0e6, lo_open=True), help="Monte Carlo time "
+                   "step, > 0 (default: dr / (10 s_max)); at most "
+                   f"{MAX_MC_STEPS:.0e} steps in all")
+    p.add_argument("--seed", type=_number(0, MAX_SEED, integer=True), default=0,
+                   help="Monte Carlo seed, an integer in [0, 2**63 - 1] (default 0)")
     p.add_argument("--no-figures", action="store_true", help="do not draw figures")
     return p
 
@@ -53,10 +110,11 @@ def build_parser() -> argparse.ArgumentParser:
 def _problem(ns: argparse.Namespace) -> PlannerProblem:
     if (ns.config is None) == (ns.reference is None):
         raise ConfigError("give either a TOML file or --reference G", key="config")
+    memory = {} if ns.max_memory is None else {"max_memory_mb": ns.max_memory}
     if ns.reference is not None:
-        problem = PlannerProblem.reference(g=ns.reference)
+        problem = PlannerProblem.reference(g=ns.reference, **memory)
     else:
-        problem = PlannerProblem.from_toml(ns.config)
+        problem = PlannerProblem.from_toml(ns.config, solver=memory)
     changes = {}
     if ns.sigma is not None:
         changes["volatility"] = ns.sigma
@@ -65,18 +123,44 @@ def _problem(ns: argparse.Namespace) -> PlannerProblem:
     return problem.with_changes(**changes) if changes else problem
 
 
+def _mc_start(ns: argparse.Namespace, problem: PlannerProblem) -> tuple[float, float, int]:
+    """Start of the Monte Carlo paths, checked against the problem (ConfigError)."""
+    start = ns.start or (0.9 * problem.r_max, 0.0, 1)
+    if start[2] not in (1.0, 2.0):
+        raise ConfigError(f"--start: TACK must be 1 or 2, got {start[2]:g}", key="--start")
+    if not problem.target_radius < start[0] <= problem.r_max:
+        raise ConfigError(f"--start: R must lie in (target_radius, r_max] = "
+                          f"({problem.target_radius:g}, {problem.r_max:g}], got {start[0]:g}",
+                          key="--start")
+    return float(start[0]), float(start[1]), int(start[2])
+
+
+def _mc_dt(ns: argparse.Namespace, plan: PlanResult, start: tuple[float, float, int]) -> float:
+    """Time step of the Monte Carlo; refuses more than :data:`MAX_MC_STEPS` steps."""
+    dt = ns.dt or plan.grid.dr / (10.0 * plan.controls.max_speed)
+    v0 = plan.value_at(*start)
+    if np.isfinite(v0):
+        t_max = 10.0 * v0 + 20.0 * plan.problem.tack_time
+        steps = ns.mc * (t_max / dt)
+        if steps > MAX_MC_STEPS:
+            raise ConfigError(f"--dt/--mc: {ns.mc} paths of up to {t_max:.4g} s at dt = "
+                              f"{dt:.4g} s are {steps:.3g} steps, above {MAX_MC_STEPS:.0e}; "
+                              "raise --dt or lower --mc", key="--dt")
+    return float(dt)
+
+
 def plan_main(argv: list[str] | None = None) -> int:
-    """Run ``sailnav plan``; returns the exit code (2 on bad input)."""
+    """Run ``sailnav plan``; returns an :class:`~sailnav.exitcodes.ExitCode`.
+
+    2 (``BAD_INPUT``) on a bad file, key or option, before anything is computed; 4
+    (``OUTPUT``) when the results cannot be written.
+    """
     ns = build_parser().parse_args(argv)
     try:
         problem = _problem(ns)
+        start = _mc_start(ns, problem) if ns.mc > 0 else None
+        out = check_output_folder(ns.out)
         plan = solve(problem)
-        out = Path(ns.out)
-        plan.save(out / "plan.nc")
-        import tomli_w
-
-        atomic_write_text(out / "problem.toml",
-                          tomli_w.dumps({"planner": problem.model_dump(exclude_none=True)}))
         summary: dict = {"problem": problem.model_dump(), "grid": [plan.grid.n_r, 2,
                          plan.grid.n_theta], "sweeps": plan.stats.sweeps,
                          "converged": plan.stats.converged, "wall_time_s": plan.stats.wall_time,
@@ -87,17 +171,29 @@ def plan_main(argv: list[str] | None = None) -> int:
               f"{plan.stats.sweeps} sweeps, {plan.stats.wall_time:.2f} s "
               f"(converged: {plan.stats.converged})")
         mc = None
-        if ns.mc > 0:
-            start = ns.start or (0.9 * problem.r_max, 0.0, 1)
-            dt = ns.dt or plan.grid.dr / (10.0 * plan.controls.max_speed)
-            mc = simulate(plan, (start[0], start[1], int(start[2])), ns.mc,
-                          np.random.default_rng(ns.seed), dt, record=5)
+        if start is not None:
+            dt = _mc_dt(ns, plan, start)
+            mc = simulate(plan, start, ns.mc, np.random.default_rng(ns.seed), dt, record=5)
             summary["monte_carlo"] = {"start": list(mc.start), "n_paths": ns.mc, "dt": dt,
                                       "seed": ns.seed, "mean": mc.mean,
                                       "std_error": mc.std_error, "value": mc.value}
             print(f"V(start) = {mc.value:.4f}; Monte Carlo mean of {ns.mc} paths = "
                   f"{mc.mean:.4f} +- {mc.std_error:.4f}")
-        atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, default=str))
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return ExitCode.BAD_INPUT
+    written: list[str] = []
+    try:
+        import tomli_w
+
+        plan.save(out / "plan.nc")
+        written.append("plan.nc")
+        atomic_write_text(out / "problem.toml",
+                          tomli_w.dumps({"planner": problem.model_dump(exclude_none=True)}))
+        written.append("problem.toml")
+        atomic_write_text(out / "summary.json", json.dumps(json_safe(summary), indent=2,
+                                                           default=str, allow_nan=False))
+        written.append("summary.json")
         if not ns.no_figures:
             import matplotlib
 
@@ -108,11 +204,19 @@ def plan_main(argv: list[str] | None = None) -> int:
             for name, fig in figures.items():
                 with atomic_path(out / name) as tmp:
                     fig.savefig(tmp, format="png", dpi=110)
-        print(f"wrote {out}")
-    except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return 0
+                written.append(name)
+    except (OSError, RuntimeError) as exc:
+        kept = ", ".join(written) or "nothing"
+        print(f"error: cannot write the results in {out}: {exc}; written: {kept}",
+              file=sys.stderr)
+        return ExitCode.OUTPUT
+    print(f"wrote {out}")
+    if not plan.stats.converged:
+        print(f"warning: the solver did not converge in {plan.stats.sweeps} sweeps "
+              f"(last change {plan.stats.changes[-1]:.3g} >= tol {problem.solver.tol:g})",
+              file=sys.stderr)
+        return ExitCode.ABNORMAL
+    return ExitCode.OK
 
 
 if __name__ == "__main__":

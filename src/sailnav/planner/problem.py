@@ -25,12 +25,35 @@ import math
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from sailnav.errors import ConfigError, load_toml, validate_mapping
 
-__all__ = ["GIVEN_POLAR", "PUBLISHED_SCHEME", "GridSettings", "PlannerProblem", "PolarSettings",
-           "SolverSettings"]
+__all__ = ["BYTES_PER_NODE", "DEFAULT_MAX_MEMORY_MB", "GIVEN_POLAR", "MAX_DRIFT",
+           "MAX_VOLATILITY", "PUBLISHED_SCHEME", "GridSettings", "PlannerProblem",
+           "PolarSettings", "SolverSettings", "estimate_grid"]
+
+MAX_DRIFT = 10.0
+"""Largest accepted ``|drift|`` (rad/s): the wind direction turning more than a full circle in
+a second is no sailing problem. The solver also bounds the turn during one move (see
+:data:`sailnav.planner.solver.MAX_TURN_PER_MOVE`)."""
+
+MAX_VOLATILITY = 10.0
+"""Largest accepted ``volatility`` (rad/sqrt(s)); beyond, the wind direction is uniform on the
+circle after a hundredth of a second."""
+
+MAX_LENGTH = 1.0e7
+"""Largest accepted distance (m): target radius, ``r_max`` and the grid's ``dr``."""
+
+MAX_TIME = 1.0e6
+"""Largest accepted time (s): ``tack_time`` and ``tol``."""
+
+DEFAULT_MAX_MEMORY_MB = 2000.0
+"""Default of ``solver.max_memory_mb``: the largest grid the solver allocates."""
+
+BYTES_PER_NODE = 16
+"""Bytes per node (row x angle x tack) of the solver and its result: the value (float64), the
+control (int16), the switch flag (int8), the result's copies and masks."""
 
 PUBLISHED_SCHEME = {"foot": "linear", "sweep_order": "forward", "switch_iterations": 1}
 """Solver settings of the scheme as published: the linearised row-wise step and node-by-node
@@ -43,7 +66,18 @@ GIVEN_POLAR = "given"
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+def estimate_grid(target_radius: float, r_max: float, dr: float, dtheta: float
+                  ) -> tuple[int, int, float]:
+    """Rows, angles and memory (MB) of the grid the solver would allocate.
+
+    Uses the rounding of :meth:`sailnav.planner.grid.Grid.from_spacing` without allocating.
+    """
+    n_r = max(1, round((r_max - target_radius) / dr)) + 1
+    n_theta = max(4, round(2.0 * math.pi / dtheta))
+    return n_r, n_theta, n_r * n_theta * 2 * BYTES_PER_NODE / 1.0e6
 
 
 class PolarSettings(_Strict):
@@ -54,16 +88,19 @@ class PolarSettings(_Strict):
                         "is passed to solve() (e.g. the yacht model's own)")
     speed_unit: Literal["kn", "m/s"] = Field("kn", description="unit of the file's speeds")
     tws_unit: Literal["kn", "m/s"] = Field("kn", description="unit of the file's wind speeds")
-    wind_speed: float | None = Field(None, gt=0.0, description="true wind speed (m/s) at "
-                                     "which the polar is read; None for a one-column polar")
-    max_speed: float | None = Field(None, gt=0.0, description="scale all speeds so that the "
-                                    "largest equals this (the reference problem uses 0.05)")
+    wind_speed: float | None = Field(None, gt=0.0, le=100.0, description="true wind speed "
+                                     "(m/s) at which the polar is read, in (0, 100]; None for "
+                                     "a one-column polar")
+    max_speed: float | None = Field(None, gt=0.0, le=1000.0, description="scale all speeds "
+                                    "so that the largest equals this, in (0, 1000] (the "
+                                    "reference problem uses 0.05)")
 
 
 class GridSettings(_Strict):
     """Discretisation of the state and of the controls."""
 
-    dr: float = Field(gt=0.0, description="row spacing (m); at most target_radius / 2")
+    dr: float = Field(gt=0.0, le=MAX_LENGTH, description="row spacing (m); at most "
+                      "target_radius / 2")
     dtheta: float = Field(gt=0.0, le=2.0 * math.pi / 16, description="angle spacing (rad); "
                           "rounded so that 2 pi is a whole number of cells")
     controls: Literal["table"] | int = Field("table", description="'table' (the polar's "
@@ -95,9 +132,12 @@ class SolverSettings(_Strict):
                                    "the plain node-by-node Gauss-Seidel order")
     gauss_hermite: int = Field(3, ge=1, le=21, description="Gauss-Hermite points of the "
                                "wind change during a switch")
-    tol: float = Field(1e-8, gt=0.0, description="stop when the largest change of a sweep is "
-                       "below this (s)")
-    max_sweeps: int = Field(1000, ge=1, description="give up after this many sweeps")
+    tol: float = Field(1e-8, gt=0.0, le=MAX_TIME, description="stop when the largest change "
+                       "of a sweep is below this (s), in (0, 1e6]")
+    max_sweeps: int = Field(1000, ge=1, le=1_000_000, description="give up after this many "
+                            "sweeps, in [1, 1e6]")
+    max_memory_mb: float = Field(DEFAULT_MAX_MEMORY_MB, gt=0.0, le=1.0e7, description="refuse "
+                                 "a grid whose estimated memory exceeds this (MB)")
     threads: Literal["auto"] | int = Field("auto", description="threads of the row-wise "
                                            "sweep: 'auto' or a number >= 1")
 
@@ -117,16 +157,20 @@ class PlannerProblem(_Strict):
     while the wind keeps changing.
     """
 
-    target_radius: float = Field(gt=0.0, description="R_B: radius of the target disc (m)")
-    r_max: float = Field(gt=0.0, description="outer radius of the domain (m)")
-    tack_time: float = Field(gt=0.0, description="C: time lost per tack switch (s)")
-    drift: float = Field(0.0, description="a: mean rate of change of theta (rad/s); a > 0 "
-                         "means the wind-from bearing veers clockwise")
-    volatility: float = Field(0.0, ge=0.0, description="sigma: volatility of the wind "
-                              "direction (rad/sqrt(s))")
+    target_radius: float = Field(gt=0.0, le=MAX_LENGTH, description="R_B: radius of the "
+                                 "target disc (m), in (0, 1e7]")
+    r_max: float = Field(gt=0.0, le=MAX_LENGTH, description="outer radius of the domain (m), "
+                         "in (0, 1e7]")
+    tack_time: float = Field(gt=0.0, le=MAX_TIME, description="C: time lost per tack switch "
+                             "(s), in (0, 1e6]")
+    drift: float = Field(0.0, ge=-MAX_DRIFT, le=MAX_DRIFT, description="a: mean rate of "
+                         "change of theta (rad/s), in [-10, 10]; a > 0 means the wind-from "
+                         "bearing veers clockwise")
+    volatility: float = Field(0.0, ge=0.0, le=MAX_VOLATILITY, description="sigma: volatility "
+                              "of the wind direction (rad/sqrt(s)), in [0, 10]")
     polar: PolarSettings = Field(default_factory=PolarSettings)
     grid: GridSettings
-    solver: SolverSettings = Field(default_factory=SolverSettings)
+    solver: SolverSettings = Field(default_factory=SolverSettings, validate_default=True)
 
     @model_validator(mode="after")
     def _check_geometry(self) -> PlannerProblem:
@@ -141,6 +185,24 @@ class PlannerProblem(_Strict):
                              f"target_radius and r_max: allowed (0, {(rmax - rb) / 4.0:g}]")
         return self
 
+    @field_validator("solver")
+    @classmethod
+    def _check_memory(cls, solver: SolverSettings, info: ValidationInfo) -> SolverSettings:
+        # Runs after the other fields (declared before 'solver'); skipped if one was invalid.
+        rb, rmax, grid = (info.data.get(k) for k in ("target_radius", "r_max", "grid"))
+        if rb is None or rmax is None or grid is None or rb >= rmax:
+            return solver
+        n_r, n_theta, mb = estimate_grid(rb, rmax, grid.dr, grid.dtheta)
+        limit = solver.max_memory_mb
+        if mb > limit:
+            raise ValueError(
+                f"the grid of {n_r} rows x {n_theta} angles x 2 tacks would need about "
+                f"{mb:.0f} MB (and roughly {n_r * n_theta * 2 * 1e-6:.0f} s per sweep), "
+                f"above max_memory_mb = {limit:g} MB; coarsen grid.dr or "
+                "grid.dtheta, reduce r_max, or raise solver.max_memory_mb (sailnav plan "
+                "--max-memory MB)")
+        return solver
+
     # ---------------------------------------------------------------- builders
     @classmethod
     def from_mapping(cls, data: dict[str, Any], source: str = "<planner settings>"
@@ -149,10 +211,12 @@ class PlannerProblem(_Strict):
         return validate_mapping(cls, data, source)
 
     @classmethod
-    def from_toml(cls, path: str | Path, table: str | None = "planner") -> PlannerProblem:
+    def from_toml(cls, path: str | Path, table: str | None = "planner",
+                  solver: dict[str, Any] | None = None) -> PlannerProblem:
         """Read the settings from a TOML file (its ``[planner]`` table, or the whole file).
 
-        A relative ``polar.source`` path is taken relative to the file's folder.
+        A relative ``polar.source`` path is taken relative to the file's folder. ``solver``
+        overrides keys of the ``[solver]`` table before validation (e.g. ``max_memory_mb``).
         """
         path = Path(path)
         data = load_toml(path)
@@ -160,9 +224,16 @@ class PlannerProblem(_Strict):
             data = data[table]
         elif table is not None and "grid" not in data:
             raise ConfigError(f"{path}: no [{table}] table", source=str(path), key=table)
-        src = (data.get("polar") or {}).get("source")
-        if isinstance(src, str) and (path.parent / src).exists():
-            data = {**data, "polar": {**data["polar"], "source": str(path.parent / src)}}
+        if not isinstance(data, dict):
+            raise ConfigError(f"{path}: key '{table}': must be a table", source=str(path),
+                              key=table)
+        polar = data.get("polar")
+        src = polar.get("source") if isinstance(polar, dict) else None
+        if isinstance(src, str) and "\x00" not in src and (path.parent / src).exists():
+            data = {**data, "polar": {**polar, "source": str(path.parent / src)}}
+        if solver:
+            base = data.get("solver")
+            data = {**data, "solver": {**(base if isinstance(base, dict) else {}), **solver}}
         return validate_mapping(cls, data, str(path))
 
     @classmethod

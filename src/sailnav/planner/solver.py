@@ -22,7 +22,18 @@ from sailnav.planner.problem import GIVEN_POLAR, PlannerProblem
 from sailnav.planner.result import PlanResult, SolveStats
 from sailnav.planner.threads import configure_threading, resolve_threads, threading_layer
 
-__all__ = ["compile_kernels", "gauss_hermite_shifts", "solve"]
+__all__ = ["MAX_TURN_PER_MOVE", "check_drift", "compile_kernels", "gauss_hermite_shifts",
+           "solve"]
+
+MAX_TURN_PER_MOVE = np.pi / 8.0
+"""Largest turn of the wind direction (rad) during the shortest move of the scheme.
+
+A semi-Lagrangian move goes straight for ``tau >= 1.5 dr / s_max`` seconds while the line of
+sight turns by ``a tau`` from the drift; the move's foot point assumes the angle off the wind
+stays close to the chosen control. With ``|a| 1.5 dr / s_max`` a sizeable fraction of pi the
+discrete problem no longer approximates the continuous one (the value comes out far below the
+Monte Carlo mean: 29 s against 106 s at ``a = 1e6`` on the reference grid). Hence
+``|a| <= MAX_TURN_PER_MOVE s_max / (1.5 dr)``: at most 22.5 deg per move."""
 
 
 def gauss_hermite_shifts(n: int, drift: float, volatility: float, tack_time: float,
@@ -41,6 +52,25 @@ def gauss_hermite_shifts(n: int, drift: float, volatility: float, tack_time: flo
     shift = (drift * tack_time + np.sqrt(2.0 * tack_time) * volatility * x) / dtheta
     whole = np.floor(shift)
     return whole.astype(np.int64), shift - whole, w.astype(float)
+
+
+def check_drift(problem: PlannerProblem, controls: ControlSet, dr: float) -> None:
+    """Refuse a drift that turns the wind more than :data:`MAX_TURN_PER_MOVE` per move.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key ``drift`` and the allowed range on this grid and polar.
+    """
+    limit = MAX_TURN_PER_MOVE * controls.max_speed / (1.5 * dr)
+    a = float(problem.drift)
+    tau = 1.5 * dr / controls.max_speed
+    if not abs(a) <= limit:
+        raise ConfigError(
+            f"key 'drift': |a| = {abs(a):g} rad/s turns the wind by {abs(a) * tau:.3g} rad "
+            f"during the shortest move of the scheme (1.5 dr / s_max = {tau:.3g} s); allowed "
+            f"|a| <= {limit:.4g} rad/s (a turn of at most pi/8 per move); refine grid.dr to "
+            "allow a larger drift", key="drift")
 
 
 def _controls(problem: PlannerProblem, polar: Polar | None) -> ControlSet:
@@ -82,6 +112,7 @@ def solve(problem: PlannerProblem, polar: Polar | None = None, *,
     controls = _controls(problem, polar)
     grid = Grid.from_spacing(problem.target_radius, problem.r_max, problem.grid.dr,
                              problem.grid.dtheta)
+    check_drift(problem, controls, grid.dr)
     sv = problem.solver
     a, sigma, C = float(problem.drift), float(problem.volatility), float(problem.tack_time)
     gh_k, gh_f, gh_w = gauss_hermite_shifts(sv.gauss_hermite, a, sigma, C, grid.dtheta)
@@ -117,13 +148,15 @@ def solve(problem: PlannerProblem, polar: Polar | None = None, *,
             changes.append(float(change))
             if progress is not None:
                 progress(sweep, float(change))
-            if change < sv.tol:
+            if not np.isfinite(change) or change < sv.tol:
                 break
     finally:
         wall = time.perf_counter() - t0
         numba.set_num_threads(previous)
     V[V >= kernels.BIG / 2] = np.inf
-    stats = SolveStats(sweeps=len(changes), converged=changes[-1] < sv.tol,
+    converged = bool(np.isfinite(changes[-1]) and changes[-1] < sv.tol
+                     and not np.any(np.isnan(V)))
+    stats = SolveStats(sweeps=len(changes), converged=converged,
                        changes=tuple(changes), row_updates=row_updates / (grid.n_r - 1),
                        wall_time=wall, threads=n_threads,
                        threading_layer=threading_layer())

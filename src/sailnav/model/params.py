@@ -13,55 +13,107 @@ from pathlib import Path
 from typing import Annotated
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from sailnav.errors import load_toml, validate_mapping
 
 __all__ = [
     "DEFAULT_BOAT",
+    "MAX_AREA",
+    "MAX_COEFFICIENT",
+    "MAX_INERTIA",
+    "MAX_LENGTH",
+    "MAX_MASS",
+    "MAX_TABLE",
     "BoatParams",
     "FoilTable",
     "load_boat",
 ]
 
-Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-Real = Annotated[float, Field(allow_inf_nan=False)]
-Vec3 = Annotated[list[Real], Field(min_length=3, max_length=3)]
+
+def _range(lo: float, hi: float, *, lo_open: bool = False) -> type[float]:
+    """A finite float in ``[lo, hi]`` (``(lo, hi]`` if ``lo_open``)."""
+    if lo_open:
+        return Annotated[float, Field(gt=lo, le=hi, allow_inf_nan=False)]  # type: ignore
+    return Annotated[float, Field(ge=lo, le=hi, allow_inf_nan=False)]  # type: ignore
+
+
+MAX_MASS = 1.0e7
+"""Largest mass or added mass (kg): a 10 000 t ship is no sailing yacht."""
+MAX_INERTIA = 1.0e10
+"""Largest moment or product of inertia, rigid body or added (kg m^2)."""
+MAX_LENGTH = 100.0
+"""Largest position coordinate, span or height (m)."""
+MAX_AREA = 1.0e4
+"""Largest sail or fin area (m^2)."""
+MAX_COEFFICIENT = 5.0
+"""Largest ``|C_L|`` and ``C_D`` of a table (real foils stay below about 2.5)."""
+MAX_TABLE = 1000
+"""Largest number of rows of a table."""
+
+Pos = _range(0.0, 1.0e9, lo_open=True)
+Real = _range(-1.0e9, 1.0e9)
+Coord = _range(-MAX_LENGTH, MAX_LENGTH)
+Length = _range(0.0, MAX_LENGTH, lo_open=True)
+Area = _range(0.0, MAX_AREA, lo_open=True)
+Vec3 = Annotated[list[Coord], Field(min_length=3, max_length=3)]
+
+
+def _table(item: type[float]) -> type[list[float]]:
+    return Annotated[list[item], Field(min_length=3, max_length=MAX_TABLE)]  # type: ignore
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class RigidBody(_Strict):
     """Rigid-body mass and inertia (kg, kg m^2)."""
 
-    m: Pos
-    Ixx: Pos
-    Izz: Pos
-    Ixz: Real
+    m: _range(0.0, MAX_MASS, lo_open=True)
+    Ixx: _range(0.0, MAX_INERTIA, lo_open=True)
+    Izz: _range(0.0, MAX_INERTIA, lo_open=True)
+    Ixz: _range(-MAX_INERTIA, MAX_INERTIA)
 
 
 class AddedMass(_Strict):
     """Hydrodynamic derivatives (SNAME notation): diagonal terms must be negative."""
 
-    X_udot: Annotated[float, Field(le=0, allow_inf_nan=False)]
-    Y_vdot: Annotated[float, Field(le=0, allow_inf_nan=False)]
-    K_pdot: Annotated[float, Field(le=0, allow_inf_nan=False)]
-    N_rdot: Annotated[float, Field(le=0, allow_inf_nan=False)]
-    Y_pdot: Real
-    Y_rdot: Real
-    K_rdot: Real
+    X_udot: _range(-MAX_MASS, 0.0)
+    Y_vdot: _range(-MAX_MASS, 0.0)
+    K_pdot: _range(-MAX_INERTIA, 0.0)
+    N_rdot: _range(-MAX_INERTIA, 0.0)
+    Y_pdot: _range(-MAX_INERTIA, MAX_INERTIA)
+    Y_rdot: _range(-MAX_INERTIA, MAX_INERTIA)
+    K_rdot: _range(-MAX_INERTIA, MAX_INERTIA)
 
 
 class Environment(_Strict):
     """Fluid densities and the log wind profile."""
 
-    rho_air: Pos
-    rho_water: Pos
+    rho_air: _range(0.5, 2.0)
+    rho_water: _range(900.0, 1100.0)
     log_profile: bool
-    h0: Pos
-    h1: Pos
+    h0: Length
+    h1: Length
+
+    @field_validator("h1")
+    @classmethod
+    def _heights_ordered(cls, h1: float, info: ValidationInfo) -> float:
+        # the log profile divides by ln(h1 / h0)
+        h0 = info.data.get("h0")
+        if h0 is not None and not h1 > h0 * (1.0 + 1e-6):
+            raise ValueError(f"the reference height h1 must be above the roughness height "
+                             f"h0 = {h0:g} m (the log profile divides by ln(h1 / h0)); "
+                             f"allowed ({h0:g}, {MAX_LENGTH:g}] m")
+        return h1
 
 
 class FoilTable(_Strict):
@@ -71,10 +123,9 @@ class FoilTable(_Strict):
     [0, 90] deg and are mirrored about 90 deg (C_L(180 - a) = -C_L(a), C_D(180 - a) = C_D(a)).
     """
 
-    angles_deg: Annotated[list[Real], Field(min_length=3)]
-    cl: Annotated[list[Real], Field(min_length=3)]
-    cd: Annotated[list[Annotated[float, Field(ge=0, allow_inf_nan=False)]],
-                  Field(min_length=3)]
+    angles_deg: _table(_range(0.0, 180.0))
+    cl: _table(_range(-MAX_COEFFICIENT, MAX_COEFFICIENT))
+    cd: _table(_range(0.0, MAX_COEFFICIENT))
 
     @model_validator(mode="after")
     def _check(self) -> FoilTable:
@@ -94,10 +145,10 @@ class FoilTable(_Strict):
 class SailParams(FoilTable):
     """Sail area, geometry and coefficient table over [0, 180] deg."""
 
-    area: Pos
+    area: Area
     position: Vec3
-    x_sm: Real
-    x_m: Real
+    x_sm: Coord
+    x_m: Coord
 
     @model_validator(mode="after")
     def _span(self) -> SailParams:
@@ -111,10 +162,10 @@ class SailParams(FoilTable):
 class FinParams(FoilTable):
     """Rudder or keel: area, geometry, induced-drag data, table over [0, 90] deg."""
 
-    area: Pos
+    area: Area
     position: Vec3
-    span: Pos
-    efficiency: Annotated[float, Field(gt=0, le=1.5)]
+    span: Length
+    efficiency: _range(0.0, 1.5, lo_open=True)
 
     @model_validator(mode="after")
     def _span(self) -> FinParams:
@@ -128,15 +179,15 @@ class FinParams(FoilTable):
 class RudderParams(FinParams):
     """Rudder, with its angle limit."""
 
-    max_angle_deg: Annotated[float, Field(gt=0, le=90)]
+    max_angle_deg: _range(0.0, 90.0, lo_open=True)
 
 
 class HullParams(_Strict):
     """Hull position and resistance table (kN over m/s)."""
 
     position: Vec3
-    speeds: Annotated[list[Annotated[float, Field(ge=0)]], Field(min_length=3)]
-    resistance_kN: Annotated[list[Annotated[float, Field(ge=0)]], Field(min_length=3)]
+    speeds: _table(_range(0.0, 50.0))
+    resistance_kN: _table(_range(0.0, 1.0e5))
 
     @model_validator(mode="after")
     def _check(self) -> HullParams:
@@ -152,8 +203,8 @@ class HullParams(_Strict):
 class Damping(_Strict):
     """Quadratic roll and yaw damping coefficients."""
 
-    roll: Annotated[float, Field(ge=0)]
-    yaw: Annotated[float, Field(ge=0)]
+    roll: _range(0.0, 1.0e9)
+    yaw: _range(0.0, 1.0e9)
 
 
 class Righting(_Strict):
@@ -166,15 +217,15 @@ class Righting(_Strict):
 class MovingMass(_Strict):
     """Moving-mass actuator (optional third input y_w in [-1, 1])."""
 
-    weight: Annotated[float, Field(ge=0)]
-    y_max: Annotated[float, Field(ge=0)]
-    x: Real
+    weight: _range(0.0, 1.0e8)
+    y_max: _range(0.0, MAX_LENGTH)
+    x: Coord
 
 
 class BoatParams(_Strict):
     """A complete, validated boat parameter set (see the shipped 12 m yacht file)."""
 
-    name: str
+    name: Annotated[str, Field(min_length=1, max_length=200)]
     rigid_body: RigidBody
     added_mass: AddedMass
     environment: Environment
@@ -189,22 +240,31 @@ class BoatParams(_Strict):
 
     def mass_matrix(self) -> np.ndarray:
         """Total (rigid body + added) mass matrix of the 4-DOF model, in (u, v, p, r)."""
-        rb, am = self.rigid_body, self.added_mass
-        a11, a22, a44, a66 = -am.X_udot, -am.Y_vdot, -am.K_pdot, -am.N_rdot
-        a24, a26, a46 = -am.Y_pdot, -am.Y_rdot, -am.K_rdot
-        m_rb = np.array([[rb.m, 0, 0, 0], [0, rb.m, 0, 0],
-                         [0, 0, rb.Ixx, -rb.Ixz], [0, 0, -rb.Ixz, rb.Izz]])
-        m_a = np.array([[a11, 0, 0, 0], [0, a22, a24, a26],
-                        [0, a24, a44, a46], [0, a26, a46, a66]])
-        return m_rb + m_a
+        return _mass_matrix(self.rigid_body, self.added_mass)
 
-    @model_validator(mode="after")
-    def _positive_definite(self) -> BoatParams:
-        ev = np.linalg.eigvalsh(self.mass_matrix())
-        if ev.min() <= 0:
+    @field_validator("added_mass")
+    @classmethod
+    def _positive_definite(cls, am: AddedMass, info: ValidationInfo) -> AddedMass:
+        rb = info.data.get("rigid_body")
+        if rb is None:
+            return am
+        ev = np.linalg.eigvalsh(_mass_matrix(rb, am))
+        if ev.min() <= 1e-9 * ev.max():
             raise ValueError("the total mass matrix (rigid body + added mass) must be positive "
-                             f"definite; smallest eigenvalue {ev.min():.4g}")
-        return self
+                             f"definite; smallest eigenvalue {ev.min():.4g} (largest "
+                             f"{ev.max():.4g}): reduce the off-diagonal terms Y_pdot, Y_rdot, "
+                             "K_rdot or rigid_body.Ixz")
+        return am
+
+
+def _mass_matrix(rb: RigidBody, am: AddedMass) -> np.ndarray:
+    a11, a22, a44, a66 = -am.X_udot, -am.Y_vdot, -am.K_pdot, -am.N_rdot
+    a24, a26, a46 = -am.Y_pdot, -am.Y_rdot, -am.K_rdot
+    m_rb = np.array([[rb.m, 0, 0, 0], [0, rb.m, 0, 0],
+                     [0, 0, rb.Ixx, -rb.Ixz], [0, 0, -rb.Ixz, rb.Izz]])
+    m_a = np.array([[a11, 0, 0, 0], [0, a22, a24, a26],
+                    [0, a24, a44, a46], [0, a26, a46, a66]])
+    return m_rb + m_a
 
 
 DEFAULT_BOAT = "xiao_jouffroy_12m"

@@ -39,6 +39,9 @@ def load_polar(source: str | Path, speed_unit: str = "kn", tws_unit: str = "kn")
     speed_unit, tws_unit
         Units of the file's boat speeds and wind speeds (``"kn"`` or ``"m/s"``).
     """
+    if "\x00" in str(source) or str(source).strip() == "":
+        raise ConfigError(f"key 'polar.source': not a file name: {str(source)[:60]!r}",
+                          key="polar.source")
     path = Path(source)
     if not path.exists() and path.suffix == "" and len(path.parts) == 1:
         path = packaged_polar_path(str(source))

@@ -495,7 +495,7 @@ def test_spec_round_trips_through_its_dump():
         (
             {"kind": "sde", "speed": -1.0, "from_deg": 0.0},
             "wind.speed",
-            "greater than or equal to 0",
+            "greater than 0",
         ),
         (
             {"kind": "sde", "speed": 1.0, "from_deg": 0.0, "sigma": -0.1},

@@ -53,6 +53,8 @@ from sailnav.wind.speed import GustySpeed
 from sailnav.wind.waves import DEFAULT_BAND_HZ, DEFAULT_FRACTIONS, Waves, nominal_wave_magnitudes
 
 __all__ = [
+    "MAX_WAVE_FRACTION",
+    "MAX_WIND_SPEED",
     "WIND_KINDS",
     "ConstantWindSpec",
     "Environment",
@@ -69,8 +71,38 @@ __all__ = [
     "parse_wind_spec",
 ]
 
+MAX_WIND_SPEED = 40.0
+"""Largest true wind speed (m/s, about 78 kn: a hurricane; no sailing model applies beyond)."""
+MAX_DIRECTION_DEG = 3600.0
+"""Largest ``|from_deg|`` (ten turns; directions are taken modulo 360 deg anyway)."""
+MAX_DRIFT = 10.0
+"""Largest ``|drift|`` of the wind direction (rad/s), as for the planner."""
+MAX_SIGMA = 10.0
+"""Largest volatility of the wind direction (rad/sqrt(s)), as for the planner."""
+MAX_TIME = 1.0e6
+"""Largest time (s) of a shift start, a shift length or a correlation time (11.6 days)."""
+MIN_GRID_DT, MAX_GRID_DT = 1.0e-3, 10.0
+"""Range of ``grid_dt`` (s): finer grids cost memory over long runs without changing the
+sampled process of a 0.05 s integrator; coarser ones miss the fluctuations."""
+MAX_GUST_INTENSITY = 1.0
+"""Largest gust intensity (std / mean speed); beyond, the speed is negative most of the time."""
+MAX_WAVE_FRACTION = 10.0
+"""Largest wave fraction (RMS / nominal): ten times the sail's own force; the paper uses 1."""
+MAX_WAVE_FORCE = 1.0e7
+"""Largest given nominal wave force or moment (N, N m)."""
+MAX_WAVE_HZ = 5.0
+"""Largest frequency of the wave band (Hz); the 0.05 s RK4 step resolves up to 10 Hz."""
+MAX_WAVE_COMPONENTS = 10_000
+"""Largest number of sinusoids of the wave force."""
+
 NonNegative = Annotated[float, Field(ge=0.0)]
 Positive = Annotated[float, Field(gt=0.0)]
+WindSpeed = Annotated[float, Field(gt=0.0, le=MAX_WIND_SPEED)]
+Direction = Annotated[float, Field(ge=-MAX_DIRECTION_DEG, le=MAX_DIRECTION_DEG)]
+Drift = Annotated[float, Field(ge=-MAX_DRIFT, le=MAX_DRIFT)]
+Sigma = Annotated[float, Field(ge=0.0, le=MAX_SIGMA)]
+Duration = Annotated[float, Field(gt=0.0, le=MAX_TIME)]
+Fraction = Annotated[float, Field(ge=0.0, le=MAX_WAVE_FRACTION)]
 
 
 class _Strict(BaseModel):
@@ -80,16 +112,18 @@ class _Strict(BaseModel):
 class GustSpec(_Strict):
     """Speed gusts (:class:`~sailnav.wind.speed.GustySpeed`)."""
 
-    intensity: NonNegative = Field(description="turbulence intensity, std / mean speed")
-    correlation_time: Positive = Field(description="gust correlation time, s")
+    intensity: Annotated[float, Field(ge=0.0, le=MAX_GUST_INTENSITY)] = Field(
+        description="turbulence intensity, std / mean speed, in [0, 1]")
+    correlation_time: Duration = Field(description="gust correlation time, s, in (0, 1e6]")
 
 
 class WindSpecBase(_Strict):
     """Keys common to every wind table, and :meth:`build`."""
 
-    speed: NonNegative = Field(description="true wind speed, m/s")
+    speed: WindSpeed = Field(description="true wind speed, m/s, in (0, 40]")
     gusts: GustSpec | None = Field(None, description="optional speed gusts")
-    grid_dt: Positive = Field(0.01, description="realisation grid step, s")
+    grid_dt: Annotated[float, Field(ge=MIN_GRID_DT, le=MAX_GRID_DT)] = Field(
+        0.01, description="realisation grid step, s, in [0.001, 10]")
 
     def _direction_wind(self, rng: np.random.Generator, duration: float) -> Wind:
         raise NotImplementedError
@@ -127,7 +161,8 @@ class ConstantWindSpec(WindSpecBase):
     """``kind = "constant"``: constant speed and direction."""
 
     kind: Literal["constant"] = "constant"
-    from_deg: float = Field(description="direction the wind comes from, deg clockwise from N")
+    from_deg: Direction = Field(description="direction the wind comes from, deg clockwise "
+                                "from N, in [-3600, 3600]")
 
     def _direction_wind(self, rng: np.random.Generator, duration: float) -> Wind:
         return ConstantWind(self.speed, float(direction_to_from_deg(self.from_deg)))
@@ -137,9 +172,10 @@ class SDEWindSpec(WindSpecBase):
     """``kind = "sde"``: direction ``d beta = drift dt + sigma dW`` (the planner's model)."""
 
     kind: Literal["sde"] = "sde"
-    from_deg: float = Field(description="initial direction the wind comes from, deg")
-    drift: float = Field(0.0, description="a, rad/s (positive: the from-bearing increases)")
-    sigma: NonNegative = Field(0.0, description="volatility, rad/sqrt(s)")
+    from_deg: Direction = Field(description="initial direction the wind comes from, deg")
+    drift: Drift = Field(0.0, description="a, rad/s, in [-10, 10] (positive: the "
+                         "from-bearing increases)")
+    sigma: Sigma = Field(0.0, description="volatility, rad/sqrt(s), in [0, 10]")
 
     def _direction_wind(self, rng: np.random.Generator, duration: float) -> Wind:
         return SDEDirectionWind(
@@ -157,13 +193,15 @@ class ShiftWindSpec(WindSpecBase):
     """``kind = "shift"``: scripted shift of the direction plus a random fluctuation."""
 
     kind: Literal["shift"] = "shift"
-    from_deg_start: float = Field(description="direction the wind comes from before, deg")
-    from_deg_end: float = Field(description="after the shift, deg (end - start, not wrapped)")
-    t_start: NonNegative = Field(0.0, description="start of the shift, s")
-    shift_duration: Positive = Field(description="length of the shift, s")
+    from_deg_start: Direction = Field(description="direction the wind comes from before, deg")
+    from_deg_end: Direction = Field(description="after the shift, deg (end - start, not "
+                                    "wrapped)")
+    t_start: Annotated[float, Field(ge=0.0, le=MAX_TIME)] = Field(
+        0.0, description="start of the shift, s, in [0, 1e6]")
+    shift_duration: Duration = Field(description="length of the shift, s, in (0, 1e6]")
     shape: Literal["linear", "cosine"] = "linear"
-    sigma: NonNegative = Field(0.0, description="fluctuation volatility, rad/sqrt(s)")
-    correlation_time: Positive | None = Field(
+    sigma: Sigma = Field(0.0, description="fluctuation volatility, rad/sqrt(s), in [0, 10]")
+    correlation_time: Duration | None = Field(
         None, description="OU correlation time of the fluctuation, s; omit for Brownian"
     )
 
@@ -224,13 +262,16 @@ chosen by its ``kind`` key."""
 
 
 _FOUR_MSG = "4 numbers >= 0 (X, Y, K, N: N, N, N m, N m)"
+_FRACTIONS_MSG = f"4 numbers >= 0 and <= {MAX_WAVE_FRACTION:g} (X, Y, K, N: RMS / nominal)"
+_NOMINAL_MSG = f"4 numbers >= 0 and <= {MAX_WAVE_FORCE:g} (X, Y, K, N: N, N, N m, N m)"
 
 
-def _is_four_nonnegative(value: Any) -> bool:
+def _is_four_nonnegative(value: Any, upper: float = math.inf) -> bool:
     if not isinstance(value, list | tuple) or len(value) != 4:
         return False
     return all(
-        isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and x >= 0
+        isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+        and 0 <= x <= upper
         for x in value
     )
 
@@ -238,11 +279,15 @@ def _is_four_nonnegative(value: Any) -> bool:
 class SailNominalSpec(_Strict):
     """Inputs of :func:`~sailnav.wind.waves.nominal_wave_magnitudes` for ``nominal = "auto"``."""
 
-    rho_air: Positive = Field(1.2, description="air density, kg/m^3")
-    sail_area: Positive = Field(170.0, description="sail area, m^2")
-    sail_height: Positive = Field(11.58, description="|z_s|, m")
-    yaw_lever: NonNegative = Field(0.9, description="yaw lever arm, m")
-    wind_speed: NonNegative | None = Field(
+    rho_air: Annotated[float, Field(ge=0.5, le=2.0)] = Field(
+        1.2, description="air density, kg/m^3, in [0.5, 2]")
+    sail_area: Annotated[float, Field(gt=0.0, le=1.0e4)] = Field(
+        170.0, description="sail area, m^2, in (0, 1e4]")
+    sail_height: Annotated[float, Field(gt=0.0, le=100.0)] = Field(
+        11.58, description="|z_s|, m, in (0, 100]")
+    yaw_lever: Annotated[float, Field(ge=0.0, le=100.0)] = Field(
+        0.9, description="yaw lever arm, m, in [0, 100]")
+    wind_speed: Annotated[float, Field(ge=0.0, le=MAX_WIND_SPEED)] | None = Field(
         None, description="true wind speed, m/s; default: the scenario wind's speed"
     )
 
@@ -250,24 +295,25 @@ class SailNominalSpec(_Strict):
 class WaveSpec(_Strict):
     """Wave disturbance (:class:`~sailnav.wind.waves.Waves`)."""
 
-    fractions: tuple[NonNegative, NonNegative, NonNegative, NonNegative] = DEFAULT_FRACTIONS
+    fractions: tuple[Fraction, Fraction, Fraction, Fraction] = DEFAULT_FRACTIONS
     nominal: Literal["auto"] | tuple[NonNegative, NonNegative, NonNegative, NonNegative] = "auto"
     sail: SailNominalSpec = SailNominalSpec()
-    band_hz: tuple[Positive, Positive] = DEFAULT_BAND_HZ
-    n_components: int = Field(64, ge=1, le=100_000)
+    band_hz: tuple[Annotated[float, Field(gt=0.0, le=MAX_WAVE_HZ)],
+                   Annotated[float, Field(gt=0.0, le=MAX_WAVE_HZ)]] = DEFAULT_BAND_HZ
+    n_components: int = Field(64, ge=1, le=MAX_WAVE_COMPONENTS)
 
     @field_validator("fractions", mode="before")
     @classmethod
     def _four_fractions(cls, v: Any) -> Any:
-        if not _is_four_nonnegative(v):
-            raise PydanticCustomError("four_numbers", "must be " + _FOUR_MSG)
+        if not _is_four_nonnegative(v, MAX_WAVE_FRACTION):
+            raise PydanticCustomError("four_numbers", "must be " + _FRACTIONS_MSG)
         return v
 
     @field_validator("nominal", mode="before")
     @classmethod
     def _auto_or_four(cls, v: Any) -> Any:
-        if v != "auto" and not _is_four_nonnegative(v):
-            raise PydanticCustomError("wave_nominal", 'must be "auto" or ' + _FOUR_MSG)
+        if v != "auto" and not _is_four_nonnegative(v, MAX_WAVE_FORCE):
+            raise PydanticCustomError("wave_nominal", 'must be "auto" or ' + _NOMINAL_MSG)
         return v
 
     @field_validator("band_hz")

@@ -1,5 +1,7 @@
 """Simulation: explicit termination status, never silent NaNs; results save and load."""
 
+import re
+
 import numpy as np
 
 from sailnav.model.yacht import YachtModel
@@ -21,7 +23,9 @@ def test_capsize_ends_with_status():
     res = simulate(plant, X0, lambda t, x: [0.0, np.deg2rad(10)], 30.0)
     assert res.status == "capsized"
     assert np.all(np.isfinite(res.x))
-    assert abs(np.rad2deg(res.x[-1, 2])) > 45
+    # the final state is the last one within the limits; the message names the violation
+    assert abs(np.rad2deg(res.x[-1, 2])) <= 45
+    assert re.search(r"\|heel\| = 4[5-9]\.\d* deg > 45 deg at t = ", res.message)
     assert res.t[-1] < 30.0
 
 
@@ -42,7 +46,8 @@ def test_leaving_domain_ends_with_status():
     plant = Plant(MODEL, wind(4.0), limits=Limits(max_radius=10.0))
     res = simulate(plant, X0, lambda t, x: [0.0, 0.5], 30.0)
     assert res.status == "left_domain"
-    assert np.hypot(*res.x[-1, :2]) > 10.0
+    assert 9.5 < np.hypot(*res.x[-1, :2]) <= 10.0
+    assert "distance from origin" in res.message
 
 
 def test_result_roundtrip_and_csv(tmp_path):

@@ -1,10 +1,13 @@
 """Plant simulation with an explicit termination status.
 
 :class:`Plant` advances the yacht over control intervals (inputs held) with a finer RK4
-step, checking after every sub-step that the state is finite, the heel is below the capsize
-limit and the boat is inside the domain. :func:`simulate` runs a feedback policy
-``u = policy(t, x)`` on it and returns a :class:`SimResult`. A simulation never produces
-silent NaNs: it stops with a :class:`Status` and keeps everything up to the last good state.
+step, checking every sub-step BEFORE it is accepted: the state must be finite, the heel below
+the capsize limit, the speed and the roll and yaw rates below their bounds and the boat
+inside the domain. :func:`simulate` runs a feedback policy ``u = policy(t, x)`` on it and
+returns a :class:`SimResult`. A simulation never produces silent NaNs: it stops with a
+:class:`Status` at the first sub-step that violates a limit, keeps the last state within every
+limit (the last physically valid one) as its final state and names the violation, with the
+violating values and their time, in the message.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ class Status(StrEnum):
     NONFINITE = "nonfinite"
     """The state became NaN or infinite (the integrator diverged)."""
     LEFT_DOMAIN = "left_domain"
-    """The boat left the domain (position radius or speed bound)."""
+    """The boat left the domain (position radius), or the speed or a rate bound."""
 
 
 @dataclass(frozen=True)
@@ -50,29 +53,44 @@ class Limits:
         The domain: distance from the origin (m) beyond which the run stops.
     max_speed
         Bound on the body speed sqrt(u^2 + v^2) (m/s); beyond it the state is not physical.
+    max_rate_deg_s
+        Bound on the roll and yaw rates |p|, |r| (deg/s); beyond it the integration has
+        diverged (a yacht rolls and turns at a few tens of deg/s).
     """
 
     max_heel_deg: float = 60.0
     max_radius: float = 1.0e4
     max_speed: float = 25.0
+    max_rate_deg_s: float = 720.0
 
     def __post_init__(self) -> None:
         if not 0 < self.max_heel_deg <= 180:
             raise ValueError(f"Limits.max_heel_deg must be in (0, 180], got {self.max_heel_deg}")
-        if not self.max_radius > 0 or not self.max_speed > 0:
-            raise ValueError("Limits.max_radius and Limits.max_speed must be > 0")
+        for name in ("max_radius", "max_speed", "max_rate_deg_s"):
+            val = getattr(self, name)
+            if not (val > 0 and np.isfinite(val)):
+                raise ValueError(f"Limits.{name} must be finite and > 0, got {val}")
 
     def check(self, x: np.ndarray) -> tuple[Status | None, str]:
         """The violated limit for state ``x`` (or ``None``) and a message."""
+        x = np.asarray(x, dtype=float)
         if not np.all(np.isfinite(x)):
             return Status.NONFINITE, "state is not finite"
+        # rates first: a blow-up of the integration is reported as such, not as a capsize
+        rate = np.rad2deg(max(abs(x[6]), abs(x[7])))
+        if rate > self.max_rate_deg_s:
+            return Status.LEFT_DOMAIN, (f"roll or yaw rate {rate:.4g} deg/s > "
+                                        f"{self.max_rate_deg_s:g} deg/s (diverged)")
         heel = np.rad2deg(abs(x[2]))
         if heel > self.max_heel_deg:
-            return Status.CAPSIZED, f"|heel| = {heel:.1f} deg > {self.max_heel_deg} deg"
-        if np.hypot(x[0], x[1]) > self.max_radius:
-            return Status.LEFT_DOMAIN, f"distance from origin > {self.max_radius} m"
-        if np.hypot(x[4], x[5]) > self.max_speed:
-            return Status.LEFT_DOMAIN, f"speed > {self.max_speed} m/s"
+            return Status.CAPSIZED, f"|heel| = {heel:.4g} deg > {self.max_heel_deg:g} deg"
+        speed = np.hypot(x[4], x[5])
+        if speed > self.max_speed:
+            return Status.LEFT_DOMAIN, f"speed {speed:.4g} m/s > {self.max_speed:g} m/s"
+        dist = np.hypot(x[0], x[1])
+        if dist > self.max_radius:
+            return Status.LEFT_DOMAIN, (f"distance from origin {dist:.4g} m > "
+                                        f"{self.max_radius:g} m")
         return None, ""
 
 
@@ -130,16 +148,17 @@ class Plant:
             The state at the end (or the last good state), the violated limit (``None`` if
             none), its message and the time of that state.
         """
-        xs = self.integrator.advance(x, u, t0, duration, self._wind, self._dist)
+        with np.errstate(all="ignore"):
+            xs = self.integrator.advance(x, u, t0, duration, self._wind, self._dist)
         n = xs.shape[0]
         h = duration / n
+        good = np.asarray(x, dtype=float)
         for k in range(n):
             status, msg = self.limits.check(xs[k])
             if status is not None:
-                if status is Status.NONFINITE:
-                    good = xs[k - 1] if k > 0 else np.asarray(x, dtype=float)
-                    return good, status, msg, t0 + h * k
-                return xs[k], status, msg, t0 + h * (k + 1)
+                # the sub-step is refused: keep the last state within every limit
+                return good, status, f"{msg} at t = {t0 + h * (k + 1):.4g} s", t0 + h * k
+            good = xs[k]
         return xs[-1], None, "", t0 + duration
 
 
@@ -158,8 +177,9 @@ def simulate(plant: Plant, x0: np.ndarray, policy: Policy, t_end: float,
     SimResult
         Times, states, inputs, wind and status.
     """
-    if not t_end > 0 or not dt_control > 0:
-        raise ValueError("t_end and dt_control must be > 0")
+    if not (t_end > 0 and np.isfinite(t_end)) or not (dt_control > 0
+                                                      and np.isfinite(dt_control)):
+        raise ValueError("t_end and dt_control must be finite and > 0")
     n_int = int(round(t_end / dt_control))
     x = np.asarray(x0, dtype=float).copy()
     status, msg = plant.limits.check(x)
@@ -169,6 +189,8 @@ def simulate(plant: Plant, x0: np.ndarray, policy: Policy, t_end: float,
         for k in range(n_int):
             u = plant.model.pad_inputs(policy(t, x))
             x, status, msg, t_stop = plant.advance(x, u, t, dt_control)
+            if status is not None and t_stop <= ts[-1]:
+                break  # refused at the first sub-step: the last row already holds x
             us.append(u)
             ts.append(t_stop)
             xs.append(x)

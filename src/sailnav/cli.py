@@ -33,12 +33,24 @@ _DELEGATED = {
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    from sailnav.exitcodes import ExitCode
     from sailnav.model.params import load_boat
     from sailnav.model.yacht import YachtModel
-    from sailnav.sim.simulate import Plant, simulate
+    from sailnav.sim.output import check_output_folder
+    from sailnav.sim.simulate import MAX_SIM_STEPS, Plant, simulate
     from sailnav.wind.base import direction_to_from_deg
 
+    steps = args.duration / min(args.dt, args.dt_control)
+    if steps > MAX_SIM_STEPS:
+        raise ConfigError(f"--duration/--dt: {args.duration:g} s at a step of "
+                          f"{min(args.dt, args.dt_control):g} s is {steps:.3g} steps; allowed at "
+                          f"most {MAX_SIM_STEPS:.0e} (raise --dt or shorten --duration)",
+                          key="--duration")
+    if args.dt_control > args.duration:
+        raise ConfigError(f"--dt-control ({args.dt_control:g} s) must not exceed --duration "
+                          f"({args.duration:g} s)", key="--dt-control")
     model = YachtModel(load_boat(args.boat))
+    out = check_output_folder(Path(args.out))
     to = float(direction_to_from_deg(args.wind_from))
 
     def wind(t: np.ndarray) -> np.ndarray:
@@ -58,40 +70,67 @@ def _simulate(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     res.meta = {"command": "simulate", **{k: v for k, v in vars(args).items()
                                           if k != "func"}}
-    out = Path(args.out)
-    nc, csv = res.save(out / "simulation")
-    res.plot(out / "simulation")
     xe = res.x[-1]
     print(f"{model.describe()}: {res.t[-1]:.1f} s simulated in {wall * 1e3:.0f} ms, "
           f"status {res.status}")
     print(f"final position ({xe[0]:.1f}, {xe[1]:.1f}) m, heading "
           f"{np.rad2deg(xe[3]) % 360:.1f} deg, heel {np.rad2deg(xe[2]):.2f} deg, "
           f"speed {np.hypot(xe[4], xe[5]):.2f} m/s")
+    try:
+        nc, csv = res.save(out / "simulation")
+        res.plot(out / "simulation")
+    except (OSError, RuntimeError) as exc:
+        print(f"error: cannot write the results in {out}: {exc}", file=sys.stderr)
+        return ExitCode.OUTPUT
     print(f"wrote {nc}, {csv}, {out / 'simulation.png'}")
-    return 0
+    if res.status != "completed":
+        print(f"warning: the simulation ended {res.status}: {res.message}; the last state "
+              "is the last one within the limits", file=sys.stderr)
+        return ExitCode.ABNORMAL
+    return ExitCode.OK
 
 
 def _polar(args: argparse.Namespace) -> int:
+    from sailnav.exitcodes import ExitCode
     from sailnav.model.params import load_boat
     from sailnav.model.vpp import compute_polar
     from sailnav.model.yacht import YachtModel
+    from sailnav.sim.output import check_output_folder
     from sailnav.viz.polar_plots import plot_polar
 
+    tws = sorted(set(args.tws))
+    if len(tws) != len(args.tws):
+        raise ConfigError(f"--tws: wind speeds must be distinct, got {args.tws}", key="--tws")
     model = YachtModel(load_boat(args.boat))
+    out = check_output_folder(Path(args.out))
     t0 = time.perf_counter()
-    pol = compute_polar(model, np.asarray(args.tws, dtype=float))
-    print(f"polar of {model.boat.name} at TWS {args.tws} m/s: {len(pol.twa_deg)} angles in "
+    pol = compute_polar(model, np.asarray(tws, dtype=float))
+    print(f"polar of {model.boat.name} at TWS {tws} m/s: {len(pol.twa_deg)} angles in "
           f"{time.perf_counter() - t0:.2f} s")
-    for w in pol.tws:
+    failed = [float(w) for j, w in enumerate(pol.tws) if not np.any(pol.speed[:, j] > 0)]
+    for j, w in enumerate(pol.tws):
+        if float(w) in failed:
+            continue
         up, a_up = pol.best_vmg(w)
         dn, a_dn = pol.best_vmg(w, upwind=False)
+        none = pol.twa_deg[(pol.speed[:, j] <= 0) & (pol.twa_deg > 0)]
+        gaps = f"; no steady state at TWA {', '.join(f'{a:g}' for a in none)} deg" if len(
+            none) else ""
         print(f"  TWS {w:.2f} m/s: best upwind VMG {up:.2f} m/s at {a_up:.0f} deg, downwind "
-              f"{dn:.2f} m/s at {a_dn:.0f} deg, max speed {pol.at_tws(w)[1].max():.2f} m/s")
-    out = Path(args.out)
-    path = pol.write_pol(out / "polar.pol")
-    plot_polar(pol, out / "polar")
+              f"{dn:.2f} m/s at {a_dn:.0f} deg, max speed {pol.at_tws(w)[1].max():.2f} m/s"
+              f"{gaps}")
+    if failed:
+        print(f"error: the steady-state solver found no sailing state at TWS {failed} m/s; "
+              "nothing written (a polar of zeros would be wrong)", file=sys.stderr)
+        return ExitCode.ABNORMAL
+    try:
+        path = pol.write_pol(out / "polar.pol")
+        plot_polar(pol, out / "polar")
+    except (OSError, RuntimeError) as exc:
+        print(f"error: cannot write the polar in {out}: {exc}", file=sys.stderr)
+        return ExitCode.OUTPUT
     print(f"wrote {path} and {out / 'polar.png'}")
-    return 0
+    return ExitCode.OK
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -145,24 +184,44 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--no-jit", action="store_true", help="do not compile the NMPC")
     rp.set_defaults(func=_reproduce)
 
-    s = sub.add_parser("simulate", help="simulate the yacht under a heading-hold law")
+    from sailnav.sim.output import number_arg
+    from sailnav.sim.simulate import MAX_SIM_DURATION, MAX_SIM_STEPS
+
+    angle = number_arg(-3600.0, 3600.0)
+    s = sub.add_parser("simulate", help="simulate the yacht under a heading-hold law",
+                       description="Simulate the yacht under a heading-hold law. Every number "
+                       "is range-checked (exit code 2); exit code 1 when the run capsized, "
+                       "went non-finite or left the domain.")
     s.add_argument("--boat", default=None, help="boat TOML file (default: the 12 m yacht)")
-    s.add_argument("--wind-speed", type=float, default=4.0, help="true wind speed, m/s")
-    s.add_argument("--wind-from", type=float, default=0.0,
-                   help="direction the wind comes from, deg clockwise from North")
-    s.add_argument("--heading", type=float, default=-90.0, help="heading to hold, deg")
-    s.add_argument("--start-heading", type=float, default=90.0, help="initial heading, deg")
-    s.add_argument("--start-speed", type=float, default=3.0, help="initial surge, m/s")
-    s.add_argument("--sheet", type=float, default=30.0, help="sheet delta_s_bar, deg")
-    s.add_argument("--duration", type=float, default=40.0, help="simulated time, s")
-    s.add_argument("--dt", type=float, default=0.05, help="internal RK4 step, s")
-    s.add_argument("--dt-control", type=float, default=0.2, help="control interval, s")
+    s.add_argument("--wind-speed", type=number_arg(0.0, 40.0), default=4.0,
+                   help="true wind speed, m/s, in [0, 40] (default 4)")
+    s.add_argument("--wind-from", type=angle, default=0.0, help="direction the wind comes "
+                   "from, deg clockwise from North, in [-3600, 3600]")
+    s.add_argument("--heading", type=angle, default=-90.0,
+                   help="heading to hold, deg, in [-3600, 3600]")
+    s.add_argument("--start-heading", type=angle, default=90.0,
+                   help="initial heading, deg, in [-3600, 3600]")
+    s.add_argument("--start-speed", type=number_arg(0.0, 15.0), default=3.0,
+                   help="initial surge, m/s, in [0, 15]")
+    s.add_argument("--sheet", type=number_arg(0.0, 90.0), default=30.0,
+                   help="sheet delta_s_bar, deg, in [0, 90]")
+    s.add_argument("--duration", type=number_arg(0.0, MAX_SIM_DURATION, lo_open=True),
+                   default=40.0, help=f"simulated time, s, in (0, {MAX_SIM_DURATION:g}] (one "
+                   f"day) and at most {MAX_SIM_STEPS:.0e} steps")
+    s.add_argument("--dt", type=number_arg(1e-4, 1.0), default=0.05,
+                   help="internal RK4 step, s, in [1e-4, 1]")
+    s.add_argument("--dt-control", type=number_arg(1e-3, 60.0), default=0.2,
+                   help="control interval, s, in [1e-3, 60] and at most --duration")
     s.add_argument("--out", default="out/simulate", help="output folder")
     s.set_defaults(func=_simulate)
 
-    q = sub.add_parser("polar", help="the model's steady-state speed polar")
+    q = sub.add_parser("polar", help="the model's steady-state speed polar",
+                       description="The model's steady-state speed polar, as a .pol file "
+                       "and a figure. Exit code 1 (nothing written) when no steady state "
+                       "exists at a wind speed.")
     q.add_argument("--boat", default=None, help="boat TOML file")
-    q.add_argument("--tws", type=float, nargs="+", default=[4.0], help="true wind speeds, m/s")
+    q.add_argument("--tws", type=number_arg(0.0, 40.0, lo_open=True), nargs="+",
+                   default=[4.0], help="true wind speeds, m/s, each in (0, 40], distinct")
     q.add_argument("--out", default="out/polar", help="output folder")
     q.set_defaults(func=_polar)
 

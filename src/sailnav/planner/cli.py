@@ -17,9 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
-from collections.abc import Callable
 
 import numpy as np
 
@@ -35,7 +33,7 @@ from sailnav.planner.problem import (
 )
 from sailnav.planner.result import PlanResult
 from sailnav.planner.solver import solve
-from sailnav.sim.output import check_output_folder, json_safe
+from sailnav.sim.output import check_output_folder, json_safe, number_arg
 
 __all__ = ["build_parser", "plan_main"]
 
@@ -53,55 +51,32 @@ MAX_GRANULARITY = 1000
 """Largest accepted ``--reference`` (the memory limit usually refuses far less)."""
 
 
-def _number(lo: float, hi: float, *, lo_open: bool = False, integer: bool = False
-            ) -> Callable[[str], float]:
-    """An argparse type: a finite number in ``[lo, hi]`` (``(lo, hi]`` if ``lo_open``)."""
-    left = "(" if lo_open else "["
-    kind = "an integer" if integer else "a finite number"
-    allowed = f"{kind} in {left}{lo:g}, {hi:g}]"
-    if integer and hi == MAX_SEED:
-        allowed = f"{kind} in [{lo:g}, 2**63 - 1]"
-
-    def parse(text: str) -> float:
-        try:
-            val = int(text) if integer else float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not {kind}; allowed: "
-                                             f"{allowed}") from None
-        ok = math.isfinite(val) and (lo < val if lo_open else lo <= val) and val <= hi
-        if not ok:
-            raise argparse.ArgumentTypeError(f"{text!r} is out of range; allowed: {allowed}")
-        return val
-
-    return parse
-
-
 def build_parser() -> argparse.ArgumentParser:
     """Argument parser of ``sailnav plan``; every option is range-checked (exit code 2)."""
     p = argparse.ArgumentParser(prog="sailnav plan", description="Solve a stochastic "
                                 "minimum-expected-time sailing problem and write the plan.")
     p.add_argument("config", nargs="?", help="TOML file with a [planner] table")
-    p.add_argument("--reference", type=_number(1, MAX_GRANULARITY, integer=True), metavar="G",
+    p.add_argument("--reference", type=number_arg(1, MAX_GRANULARITY, integer=True), metavar="G",
                    help="the authors' non-dimensional reference problem at granularity G, "
                    f"an integer in [1, {MAX_GRANULARITY}] (instead of a file)")
-    p.add_argument("--sigma", type=_number(0.0, MAX_VOLATILITY), help="override the "
+    p.add_argument("--sigma", type=number_arg(0.0, MAX_VOLATILITY), help="override the "
                    f"volatility (rad/sqrt(s)), in [0, {MAX_VOLATILITY:g}]")
-    p.add_argument("--drift", type=_number(-MAX_DRIFT, MAX_DRIFT), help="override the drift a "
+    p.add_argument("--drift", type=number_arg(-MAX_DRIFT, MAX_DRIFT), help="override the drift a "
                    f"(rad/s), in [-{MAX_DRIFT:g}, {MAX_DRIFT:g}] (the solver may allow less: "
                    "at most a turn of pi/8 per move)")
-    p.add_argument("--max-memory", type=_number(0.0, 1.0e7, lo_open=True), metavar="MB",
+    p.add_argument("--max-memory", type=number_arg(0.0, 1.0e7, lo_open=True), metavar="MB",
                    help="override solver.max_memory_mb: refuse a grid above this estimate "
                    f"(default {DEFAULT_MAX_MEMORY_MB:g} MB)")
     p.add_argument("--out", default="out/plan", help="output folder (default: out/plan)")
-    p.add_argument("--mc", type=_number(0, MAX_PATHS, integer=True), default=0, metavar="N",
+    p.add_argument("--mc", type=number_arg(0, MAX_PATHS, integer=True), default=0, metavar="N",
                    help=f"simulate N Monte Carlo paths, in [0, {MAX_PATHS}]")
-    p.add_argument("--start", type=_number(-1.0e7, 1.0e7), nargs=3,
+    p.add_argument("--start", type=number_arg(-1.0e7, 1.0e7), nargs=3,
                    metavar=("R", "THETA", "TACK"), help="start of the Monte Carlo paths "
                    "(default: 0.9 r_max, 0, 1); R in (target_radius, r_max], TACK 1 or 2")
-    p.add_argument("--dt", type=_number(0.0, 1.0e6, lo_open=True), help="Monte Carlo time "
+    p.add_argument("--dt", type=number_arg(0.0, 1.0e6, lo_open=True), help="Monte Carlo time "
                    "step, > 0 (default: dr / (10 s_max)); at most "
                    f"{MAX_MC_STEPS:.0e} steps in all")
-    p.add_argument("--seed", type=_number(0, MAX_SEED, integer=True), default=0,
+    p.add_argument("--seed", type=number_arg(0, MAX_SEED, integer=True), default=0,
                    help="Monte Carlo seed, an integer in [0, 2**63 - 1] (default 0)")
     p.add_argument("--no-figures", action="store_true", help="do not draw figures")
     return p

@@ -1,15 +1,19 @@
 """Checks and conversions for the commands that write results (simulate, polar, plan).
 
-:func:`check_output_folder` is called before any computation, so that an output folder that
-cannot be created or written is reported at once instead of after the work is done;
-:func:`json_safe` turns the non-finite numbers of a summary into ``null`` (JSON has no NaN).
+:func:`number_arg` is an argparse type that range-checks a number (argparse then exits with
+code 2 and the allowed range); :func:`check_output_folder` is called before any computation,
+so that an output folder that cannot be created or written is reported at once instead of
+after the work is done; :func:`json_safe` turns the non-finite numbers of a summary into
+``null`` (JSON has no NaN).
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +21,39 @@ import numpy as np
 
 from sailnav.errors import ConfigError
 
-__all__ = ["check_output_folder", "json_safe"]
+__all__ = ["check_output_folder", "json_safe", "number_arg"]
+
+
+def number_arg(lo: float, hi: float, *, lo_open: bool = False, integer: bool = False,
+               ) -> Callable[[str], float]:
+    """An argparse ``type``: a finite number in ``[lo, hi]`` (``(lo, hi]`` if ``lo_open``).
+
+    Parameters
+    ----------
+    lo, hi
+        The allowed range.
+    lo_open
+        Exclude ``lo``.
+    integer
+        Parse an integer (any size; ``hi`` may be ``2**63 - 1``).
+    """
+    left = "(" if lo_open else "["
+    kind = "an integer" if integer else "a finite number"
+    hi_s = "2**63 - 1" if integer and hi == 2**63 - 1 else f"{hi:g}"
+    allowed = f"{kind} in {left}{lo:g}, {hi_s}]"
+
+    def parse(text: str) -> float:
+        try:
+            val = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {kind}; allowed: "
+                                             f"{allowed}") from None
+        ok = math.isfinite(val) and (lo < val if lo_open else lo <= val) and val <= hi
+        if not ok:
+            raise argparse.ArgumentTypeError(f"{text!r} is out of range; allowed: {allowed}")
+        return val
+
+    return parse
 
 
 def check_output_folder(path: str | Path, key: str = "--out") -> Path:

@@ -170,3 +170,8 @@ def test_fuzzed_pol_reads_or_names_the_file(tmp_path, text, cut):
         return
     assert np.all(np.isfinite(pol.speed)) and np.all(pol.speed >= 0)
     assert math.isfinite(pol.tws.max()) and np.all(np.diff(pol.twa_deg) > 0)
+
+
+def test_boat_path_with_nul_is_a_config_error():
+    with pytest.raises(ConfigError, match="key 'boat'"):
+        load_boat("bad\x00.toml")

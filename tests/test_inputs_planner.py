@@ -156,3 +156,37 @@ def test_fuzzed_planner_mapping_loads_or_names_the_key(key, value):
     for name in ("target_radius", "r_max", "tack_time", "drift", "volatility"):
         assert math.isfinite(getattr(p, name))
     assert math.isfinite(p.solver.tol) and math.isfinite(p.grid.dr)
+
+
+def test_reference_granularity_must_be_a_sensible_integer():
+    for g in (0, 1.5, math.inf, "4", True, 10**6):
+        with pytest.raises(ConfigError, match="key 'g'"):
+            PlannerProblem.reference(g=g)
+
+
+def test_monte_carlo_refuses_unreachable_starts_and_non_finite_steps():
+    import numpy as np
+
+    from sailnav.planner import simulate
+
+    plan = solve(PlannerProblem.reference(g=1).with_changes(r_max=0.5))
+    rng = np.random.default_rng(0)
+    for kwargs, key in [({"dt": math.nan}, "n_paths"), ({"dt": math.inf}, "n_paths"),
+                        ({"dt": 0.01, "t_max": math.inf}, "t_max"),
+                        ({"dt": 1e-9, "record": 5}, "record")]:
+        with pytest.raises(ConfigError) as err:
+            simulate(plan, (0.4, 0.0, 1), 5, rng, **kwargs)
+        assert err.value.key == key
+    with pytest.raises(ConfigError, match="theta must be finite"):
+        simulate(plan, (0.4, math.nan, 1), 5, rng, 0.01)
+
+
+def test_planner_table_that_is_not_a_table_is_a_config_error(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text('planner = 5\n')
+    with pytest.raises(ConfigError, match="must be a table"):
+        PlannerProblem.from_toml(f)
+    f.write_text('[planner]\npolar = "x"\ntarget_radius = 1.0\nr_max = 5.0\ntack_time = 1.0\n'
+                 '[planner.grid]\ndr = 0.1\ndtheta = 0.1\n')
+    with pytest.raises(ConfigError, match="key 'polar'"):
+        PlannerProblem.from_toml(f)

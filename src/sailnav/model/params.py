@@ -22,7 +22,7 @@ from pydantic import (
     model_validator,
 )
 
-from sailnav.errors import load_toml, validate_mapping
+from sailnav.errors import ConfigError, load_toml, validate_mapping
 
 __all__ = [
     "DEFAULT_BOAT",
@@ -289,6 +289,8 @@ def load_boat(path: str | Path | None = None) -> BoatParams:
     sailnav.errors.ConfigError
         When the file is missing, not TOML, or a key is missing, unknown or out of range.
     """
+    if path is not None and ("\x00" in str(path) or str(path).strip() == ""):
+        raise ConfigError(f"key 'boat': not a file name: {str(path)[:60]!r}", key="boat")
     if path is None or (isinstance(path, str) and not path.endswith(".toml")
                         and "/" not in path):
         name = DEFAULT_BOAT if path is None else path

@@ -187,13 +187,27 @@ def simulate(plan: PlanResult, start: tuple[float, float, int], n_paths: int,
     if not plan.grid.r_min < r0 <= plan.grid.r_max:
         raise ConfigError(f"key 'start': r must lie in ({plan.grid.r_min:g}, "
                           f"{plan.grid.r_max:g}], got {r0:g}", key="start")
-    if n_paths < 1 or dt <= 0.0:
-        raise ConfigError(f"key 'n_paths'/'dt': need n_paths >= 1 and dt > 0, got {n_paths}, "
-                          f"{dt}", key="n_paths")
+    if not np.isfinite(th0):
+        raise ConfigError(f"key 'start': theta must be finite, got {th0}", key="start")
+    if int(n_paths) < 1 or not (np.isfinite(dt) and dt > 0.0):
+        raise ConfigError(f"key 'n_paths'/'dt': need n_paths >= 1 and a finite dt > 0, got "
+                          f"{n_paths}, {dt}", key="n_paths")
     v0 = float(plan.value_at(r0, th0, tack))
     pr = plan.problem
     if t_max is None:
+        if not np.isfinite(v0):
+            raise ConfigError(f"key 'start': the start ({r0:g}, {th0:g}, {tack}) cannot reach "
+                              "the target (V = inf); give t_max to simulate it anyway",
+                              key="start")
         t_max = 10.0 * v0 + 20.0 * pr.tack_time
+    if not (np.isfinite(t_max) and t_max > 0.0):
+        raise ConfigError(f"key 't_max': must be finite and > 0, got {t_max}", key="t_max")
+    n_rec = min(int(record), int(n_paths)) * (t_max / dt + 2) * 32 / 1e6
+    if n_rec > pr.solver.max_memory_mb:
+        raise ConfigError(f"key 'record': recording {min(record, n_paths)} paths of up to "
+                          f"{t_max / dt:.3g} steps needs about {n_rec:.0f} MB, above "
+                          f"solver.max_memory_mb = {pr.solver.max_memory_mb:g} MB; raise dt or "
+                          "record fewer paths", key="record")
     code = rule_code(rule)
     seeds = rng.integers(0, 2**32 - 1, size=n_paths, dtype=np.uint64).astype(np.int64)
     args = (r0, th0, tack - 1, float(dt), float(t_max), plan.control, plan.switch.view(np.int8),

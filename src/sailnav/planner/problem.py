@@ -25,6 +25,7 @@ import math
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from sailnav.errors import ConfigError, load_toml, validate_mapping
@@ -258,8 +259,9 @@ class PlannerProblem(_Strict):
         **solver
             Further :class:`SolverSettings` fields.
         """
-        if int(g) < 1:
-            raise ConfigError(f"key 'g': granularity must be an integer >= 1, got {g}", key="g")
+        if isinstance(g, bool) or not isinstance(g, int | np.integer) or not 1 <= g <= 1000:
+            raise ConfigError(f"key 'g': granularity must be an integer in [1, 1000], got {g!r}",
+                              key="g")
         return cls.from_mapping({
             "target_radius": 0.1, "r_max": 2.0, "tack_time": 2.0,
             "drift": drift, "volatility": volatility,

@@ -36,6 +36,7 @@ INF, NAN = math.inf, math.nan
     ({"grid": {"dtheta": INF}}, "grid.dtheta"),
     ({"polar": {"max_speed": INF}}, "polar.max_speed"),
     ({"polar": {"wind_speed": 1e9}}, "polar.wind_speed"),
+    ({"grid": {"controls": 10**9}}, "grid"),
 ])
 def test_non_finite_and_huge_values_are_refused_with_the_key(changes, key):
     with pytest.raises(ConfigError) as err:

@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from sailnav.cli import main
 from sailnav.exitcodes import ExitCode
@@ -81,3 +83,35 @@ def test_polar_without_any_steady_state_is_reported_not_written(tmp_path, monkey
     assert main(["polar", "--tws", "4", "--out", str(tmp_path)]) == ExitCode.ABNORMAL
     assert "no sailing state at TWS [4.0]" in capsys.readouterr().err
     assert not (tmp_path / "polar.pol").exists()
+
+
+class _Reached(Exception):
+    pass
+
+
+_arg_values = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr),
+                        st.integers(-10**20, 10**20).map(str), st.text(max_size=6),
+                        st.sampled_from(["0", "-0", "1e-300", "nan", "inf", "-1", "1e9"]))
+_options = st.sampled_from(["--wind-speed", "--wind-from", "--heading", "--start-heading",
+                            "--start-speed", "--sheet", "--duration", "--dt", "--dt-control"])
+
+
+@settings(max_examples=50, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(opts=st.lists(st.tuples(_options, _arg_values), min_size=1, max_size=3))
+def test_fuzzed_simulate_arguments_exit_2_or_pass_validation(opts, monkeypatch, tmp_path):
+    def reached(*a, **k):
+        raise _Reached
+
+    monkeypatch.setattr("sailnav.model.yacht.YachtModel", reached)
+    argv = ["simulate", "--out", str(tmp_path)]
+    for opt, val in opts:
+        argv += [f"{opt}={val}"]
+    try:
+        rc = main(argv)
+    except SystemExit as ex:
+        assert ex.code == ExitCode.BAD_INPUT
+        return
+    except _Reached:
+        return
+    assert rc == ExitCode.BAD_INPUT

@@ -30,9 +30,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validat
 
 from sailnav.errors import ConfigError, load_toml, validate_mapping
 
-__all__ = ["BYTES_PER_NODE", "DEFAULT_MAX_MEMORY_MB", "GIVEN_POLAR", "MAX_DRIFT",
-           "MAX_VOLATILITY", "PUBLISHED_SCHEME", "GridSettings", "PlannerProblem",
-           "PolarSettings", "SolverSettings", "estimate_grid"]
+__all__ = ["BYTES_PER_NODE", "DEFAULT_MAX_MEMORY_MB", "GIVEN_POLAR", "MAX_CONTROLS",
+           "MAX_DRIFT", "MAX_LENGTH", "MAX_TIME", "MAX_VOLATILITY", "PUBLISHED_SCHEME",
+           "GridSettings", "PlannerProblem", "PolarSettings", "SolverSettings", "estimate_grid"]
 
 MAX_DRIFT = 10.0
 """Largest accepted ``|drift|`` (rad/s): the wind direction turning more than a full circle in
@@ -48,6 +48,9 @@ MAX_LENGTH = 1.0e7
 
 MAX_TIME = 1.0e6
 """Largest accepted time (s): ``tack_time`` and ``tol``."""
+
+MAX_CONTROLS = 3600
+"""Largest number of uniform control angles (0.05 deg apart)."""
 
 DEFAULT_MAX_MEMORY_MB = 2000.0
 """Default of ``solver.max_memory_mb``: the largest grid the solver allocates."""
@@ -105,13 +108,14 @@ class GridSettings(_Strict):
     dtheta: float = Field(gt=0.0, le=2.0 * math.pi / 16, description="angle spacing (rad); "
                           "rounded so that 2 pi is a whole number of cells")
     controls: Literal["table"] | int = Field("table", description="'table' (the polar's "
-                                             "angles) or a number >= 3 of uniform angles")
+                                             "angles) or a number in [3, 3600] of "
+                                             "uniform angles")
 
     @model_validator(mode="after")
     def _check_controls(self) -> GridSettings:
-        if not isinstance(self.controls, str) and self.controls < 3:
-            raise ValueError(f"controls: a number of uniform angles must be >= 3, got "
-                             f"{self.controls}")
+        if not isinstance(self.controls, str) and not 3 <= self.controls <= MAX_CONTROLS:
+            raise ValueError(f"controls: a number of uniform angles must be in [3, "
+                             f"{MAX_CONTROLS}], got {self.controls}")
         return self
 
 

@@ -191,3 +191,11 @@ def test_planner_table_that_is_not_a_table_is_a_config_error(tmp_path):
                  '[planner.grid]\ndr = 0.1\ndtheta = 0.1\n')
     with pytest.raises(ConfigError, match="key 'polar'"):
         PlannerProblem.from_toml(f)
+
+
+def test_loading_something_that_is_not_a_plan_is_a_config_error(tmp_path):
+    bad = tmp_path / "plan.nc"
+    bad.write_bytes(b"\x89HDF\x00garbage")
+    for path in (bad, tmp_path):
+        with pytest.raises(ConfigError, match=str(path)):
+            PlanResult.load(path)

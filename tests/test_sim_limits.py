@@ -50,3 +50,14 @@ def test_rate_bound_reports_divergence():
     x[6] = np.deg2rad(1000.0)
     status, msg = Limits().check(x)
     assert status is Status.LEFT_DOMAIN and "diverged" in msg
+
+
+def test_loading_something_that_is_not_a_simulation_is_a_config_error(tmp_path):
+    from sailnav.errors import ConfigError
+    from sailnav.sim.result import SimResult
+
+    bad = tmp_path / "simulation.nc"
+    bad.write_bytes(b"not netcdf at all")
+    for path in (bad, tmp_path, tmp_path / "missing.nc"):
+        with pytest.raises(ConfigError, match=str(path)):
+            SimResult.load(path)

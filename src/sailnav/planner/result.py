@@ -241,8 +241,16 @@ class PlanResult:
         path = Path(path)
         if not path.exists():
             raise ConfigError(f"{path}: file not found", source=str(path))
-        with xr.open_dataset(path, engine="netcdf4") as ds:
-            return cls.from_dataset(ds.load())
+        if not path.is_file():
+            raise ConfigError(f"{path}: not a file (a plan.nc is expected)", source=str(path))
+        try:
+            with xr.open_dataset(path, engine="netcdf4") as ds:
+                return cls.from_dataset(ds.load())
+        except ConfigError:
+            raise
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ConfigError(f"{path}: not a plan written by PlanResult.save: "
+                              f"{type(exc).__name__}: {exc}", source=str(path)) from None
 
     # ------------------------------------------------------------------ plots
     def plot(self, paths: Any = None, **kwargs: Any) -> Figure:

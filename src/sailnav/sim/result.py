@@ -10,8 +10,10 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from sailnav.errors import ConfigError
 from sailnav.io import atomic_path, package_versions
 from sailnav.model.yacht import INPUT_NAMES, STATE_NAMES
+from sailnav.sim.output import json_safe
 
 __all__ = ["SimResult"]
 
@@ -70,7 +72,7 @@ class SimResult:
             if n in ds:
                 ds[n].attrs["units"] = "rad"
         ds.attrs.update(status=self.status, message=self.message,
-                        meta=json.dumps(self.meta, default=str),
+                        meta=json.dumps(json_safe(self.meta), default=str, allow_nan=False),
                         versions=json.dumps(package_versions()))
         return ds
 
@@ -88,14 +90,22 @@ class SimResult:
     @classmethod
     def load(cls, path: str | Path) -> SimResult:
         """Read a result written by :meth:`save` (the ``.nc`` file)."""
-        with xr.open_dataset(path) as ds:
-            ds = ds.load()
-        x = np.column_stack([ds[n].values for n in STATE_NAMES])
-        names = [n for n in INPUT_NAMES if n in ds]
-        u = np.column_stack([ds[n].values for n in names])[:-1]
-        wind = np.column_stack([ds.wind_speed.values, ds.wind_direction_to.values])
-        return cls(t=ds.time.values, x=x, u=u, wind=wind, status=ds.attrs["status"],
-                   message=ds.attrs.get("message", ""), meta=json.loads(ds.attrs["meta"]))
+        path = Path(path)
+        if not path.is_file():
+            raise ConfigError(f"{path}: no such file (a simulation .nc is expected)",
+                              source=str(path))
+        try:
+            with xr.open_dataset(path) as ds:
+                ds = ds.load()
+            x = np.column_stack([ds[n].values for n in STATE_NAMES])
+            names = [n for n in INPUT_NAMES if n in ds]
+            u = np.column_stack([ds[n].values for n in names])[:-1]
+            wind = np.column_stack([ds.wind_speed.values, ds.wind_direction_to.values])
+            return cls(t=ds.time.values, x=x, u=u, wind=wind, status=ds.attrs["status"],
+                       message=ds.attrs.get("message", ""), meta=json.loads(ds.attrs["meta"]))
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+            raise ConfigError(f"{path}: not a simulation written by SimResult.save: "
+                              f"{type(exc).__name__}: {exc}", source=str(path)) from None
 
     def plot(self, path: str | Path | None = None):  # noqa: ANN201 - matplotlib Figure
         """Trajectory, attitude, speeds and inputs; saved to ``path`` when given."""

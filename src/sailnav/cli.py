@@ -184,8 +184,7 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--no-jit", action="store_true", help="do not compile the NMPC")
     rp.set_defaults(func=_reproduce)
 
-    from sailnav.sim.output import number_arg
-    from sailnav.sim.simulate import MAX_SIM_DURATION, MAX_SIM_STEPS
+    from sailnav.sim.output import MAX_SIM_DURATION, MAX_SIM_STEPS, number_arg
 
     angle = number_arg(-3600.0, 3600.0)
     s = sub.add_parser("simulate", help="simulate the yacht under a heading-hold law",

@@ -21,7 +21,14 @@ import numpy as np
 
 from sailnav.errors import ConfigError
 
-__all__ = ["check_output_folder", "json_safe", "number_arg"]
+__all__ = ["MAX_SIM_DURATION", "MAX_SIM_STEPS", "check_output_folder", "json_safe",
+           "number_arg"]
+
+MAX_SIM_DURATION = 86_400.0
+"""Longest simulated time of ``sailnav simulate`` (s): one day."""
+
+MAX_SIM_STEPS = 2_000_000
+"""Most integration steps of ``sailnav simulate`` (one day at the default 0.05 s step)."""
 
 
 def number_arg(lo: float, hi: float, *, lo_open: bool = False, integer: bool = False,

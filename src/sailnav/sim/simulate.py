@@ -20,17 +20,12 @@ import numpy as np
 
 from sailnav.model.yacht import YachtModel
 from sailnav.sim.integrators import Disturbance, RK4Integrator, WindSampler
+from sailnav.sim.output import MAX_SIM_DURATION, MAX_SIM_STEPS
 from sailnav.sim.result import SimResult
 from sailnav.wind.base import Wind
 
 __all__ = ["MAX_SIM_DURATION", "MAX_SIM_STEPS", "Limits", "Plant", "Status", "simulate",
            "wind_sampler"]
-
-MAX_SIM_DURATION = 86_400.0
-"""Longest simulated time of ``sailnav simulate`` (s): one day."""
-
-MAX_SIM_STEPS = 2_000_000
-"""Most integration steps of ``sailnav simulate`` (one day at the default 0.05 s step)."""
 
 
 class Status(StrEnum):

@@ -175,3 +175,8 @@ def test_fuzzed_pol_reads_or_names_the_file(tmp_path, text, cut):
 def test_boat_path_with_nul_is_a_config_error():
     with pytest.raises(ConfigError, match="key 'boat'"):
         load_boat("bad\x00.toml")
+
+
+def test_polar_container_refuses_non_numbers():
+    with pytest.raises(ConfigError, match="must be numbers"):
+        Polar(["a", "b"], [4.0], [1.0, 2.0])

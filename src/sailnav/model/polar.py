@@ -104,9 +104,13 @@ class Polar:
     source: str = field(default="<polar>", compare=False)
 
     def __post_init__(self) -> None:
-        twa = np.atleast_1d(np.asarray(self.twa_deg, dtype=float))
-        tws = np.atleast_1d(np.asarray(self.tws, dtype=float))
-        spd = np.asarray(self.speed, dtype=float)
+        try:
+            twa = np.atleast_1d(np.asarray(self.twa_deg, dtype=float))
+            tws = np.atleast_1d(np.asarray(self.tws, dtype=float))
+            spd = np.asarray(self.speed, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"{self.source}: polar angles, wind speeds and speeds must be "
+                              f"numbers: {exc}", source=self.source) from None
         if spd.ndim == 1:
             spd = spd[:, None]
         src = self.source

@@ -10,11 +10,11 @@ from hypothesis import strategies as st
 
 from sailnav.errors import ConfigError
 from sailnav.exitcodes import ExitCode
+from sailnav.io import jsonable as json_safe
 from sailnav.planner import PlannerProblem, solve
 from sailnav.planner.cli import plan_main
 from sailnav.planner.result import PlanResult
 from sailnav.planner.solver import MAX_TURN_PER_MOVE
-from sailnav.sim.output import json_safe
 
 INF, NAN = math.inf, math.nan
 
@@ -105,7 +105,7 @@ def test_bad_start_and_unwritable_out_are_refused_before_solving(tmp_path, capsy
                       "--out", str(tmp_path)]) == ExitCode.BAD_INPUT
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    assert plan_main(["--reference", "1", "--out", str(blocker / "sub")]) == ExitCode.BAD_INPUT
+    assert plan_main(["--reference", "1", "--out", str(blocker / "sub")]) == ExitCode.OUTPUT
     err = capsys.readouterr().err
     assert "TACK must be 1 or 2" in err and "R must lie in" in err and "--out" in err
 

@@ -48,3 +48,16 @@ def test_absurd_values_are_refused_at_load(tmp_path, old, new, key):
         load_scenario(p)
     assert str(p) in str(exc.value)
     assert f"'{key}'" in str(exc.value), str(exc.value)
+
+
+def test_a_planner_grid_too_large_for_memory_is_refused_at_load(tmp_path):
+    text = SRC.read_text().replace("[planner]", "[planner]\nr_max = 29000.0\ndr = 0.01", 1)
+    text = "\n".join(line for line in text.splitlines()
+                     if not line.startswith(("r_max = 16", "dr = ")) or "29000" in line
+                     or "0.01" in line) + "\n"
+    p = tmp_path / "big.toml"
+    p.write_text(text)
+    with pytest.raises(ConfigError) as exc:
+        load_scenario(p)
+    msg = str(exc.value)
+    assert str(p) in msg and "[planner]" in msg and "max_memory_mb" in msg

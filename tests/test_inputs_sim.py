@@ -43,11 +43,11 @@ def test_combinations_and_output_folder_are_checked_before_computing(tmp_path, c
     assert main(["polar", "--tws", "4", "4", *out]) == 2
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    assert main(["simulate", "--out", str(blocker / "sub")]) == 2
-    assert main(["polar", "--out", str(blocker / "sub")]) == 2
+    assert main(["simulate", "--out", str(blocker / "sub")]) == ExitCode.OUTPUT
+    assert main(["polar", "--out", str(blocker / "sub")]) == ExitCode.OUTPUT
     err = capsys.readouterr().err
     assert "at most 2e+06" in err and "must not exceed --duration" in err
-    assert "distinct" in err and "cannot write in the output folder" in err
+    assert "distinct" in err and "cannot write there" in err
 
 
 def test_capsize_exits_abnormal_with_last_valid_state(tmp_path, capsys):
@@ -104,6 +104,7 @@ def test_fuzzed_simulate_arguments_exit_2_or_pass_validation(opts, monkeypatch, 
         raise _Reached
 
     monkeypatch.setattr("sailnav.model.yacht.YachtModel", reached)
+    monkeypatch.setenv("SAILNAV_DEBUG", "1")  # let the probe exception through main()
     argv = ["simulate", "--out", str(tmp_path)]
     for opt, val in opts:
         argv += [f"{opt}={val}"]

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sailnav.cliargs import number_arg, seed_arg
 from sailnav.errors import ConfigError, OutputError
 from sailnav.exitcodes import ExitCode
 
@@ -39,9 +40,9 @@ _DELEGATED = {
 
 def _simulate(args: argparse.Namespace) -> int:
     from sailnav.exitcodes import ExitCode
+    from sailnav.io import ensure_writable
     from sailnav.model.params import load_boat
     from sailnav.model.yacht import YachtModel
-    from sailnav.sim.output import check_output_folder
     from sailnav.sim.simulate import MAX_SIM_STEPS, Plant, simulate
     from sailnav.wind.base import direction_to_from_deg
 
@@ -55,7 +56,7 @@ def _simulate(args: argparse.Namespace) -> int:
         raise ConfigError(f"--dt-control ({args.dt_control:g} s) must not exceed --duration "
                           f"({args.duration:g} s)", key="--dt-control")
     model = YachtModel(load_boat(args.boat))
-    out = check_output_folder(Path(args.out))
+    out = ensure_writable(Path(args.out))
     to = float(direction_to_from_deg(args.wind_from))
 
     def wind(t: np.ndarray) -> np.ndarray:
@@ -97,17 +98,17 @@ def _simulate(args: argparse.Namespace) -> int:
 
 def _polar(args: argparse.Namespace) -> int:
     from sailnav.exitcodes import ExitCode
+    from sailnav.io import ensure_writable
     from sailnav.model.params import load_boat
     from sailnav.model.vpp import compute_polar
     from sailnav.model.yacht import YachtModel
-    from sailnav.sim.output import check_output_folder
     from sailnav.viz.polar_plots import plot_polar
 
     tws = sorted(set(args.tws))
     if len(tws) != len(args.tws):
         raise ConfigError(f"--tws: wind speeds must be distinct, got {args.tws}", key="--tws")
     model = YachtModel(load_boat(args.boat))
-    out = check_output_folder(Path(args.out))
+    out = ensure_writable(Path(args.out))
     t0 = time.perf_counter()
     pol = compute_polar(model, np.asarray(tws, dtype=float))
     print(f"polar of {model.boat.name} at TWS {tws} m/s: {len(pol.twa_deg)} angles in "
@@ -169,30 +170,6 @@ def _reproduce(args: argparse.Namespace) -> int:
     return _worst([r.exit_code() for r in runs])
 
 
-def _seed(text: str) -> int:
-    """The argparse type of a run seed: an integer from 0 to 2**63 - 1."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if not 0 <= v <= 2**63 - 1:
-        raise argparse.ArgumentTypeError(f"{v} is out of range: give 0 to 2**63 - 1")
-    return v
-
-
-def _count(lo: int, hi: int):  # noqa: ANN202 - an argparse type
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"{v} is out of range: give {lo} to {hi}")
-        return v
-
-    return parse
-
-
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sailnav", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -205,7 +182,7 @@ def _parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run one scenario for one seed")
     r.add_argument("scenario", help="scenario TOML file, or the name of a shipped scenario")
-    r.add_argument("--seed", type=_seed, default=None,
+    r.add_argument("--seed", type=seed_arg(), default=None,
                    help="seed, 0 to 2**63 - 1 (default: the scenario's)")
     r.add_argument("--out", default="out/run", help="output folder")
     r.add_argument("--controller", choices=["baseline", "aware", "los"], default=None,
@@ -220,7 +197,7 @@ def _parser() -> argparse.ArgumentParser:
 
     rp = sub.add_parser("reproduce", help="the paper's nine cases with the paper's figures")
     rp.add_argument("--out", default="out/reproduce", help="output folder")
-    rp.add_argument("--seeds", type=_count(1, 1000), default=10,
+    rp.add_argument("--seeds", type=number_arg(1, 1000, integer=True), default=10,
                     help="seeds for the spread of each figure, 1 to 1000 (1: only the "
                          "stated seed)")
     rp.add_argument("--no-jit", action="store_true", help="do not compile the NMPC")
@@ -228,7 +205,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="replace complete earlier sets of results of the same runs")
     rp.set_defaults(func=_reproduce)
 
-    from sailnav.sim.output import MAX_SIM_DURATION, MAX_SIM_STEPS, number_arg
+    from sailnav.sim.bounds import MAX_SIM_DURATION, MAX_SIM_STEPS
 
     angle = number_arg(-3600.0, 3600.0)
     s = sub.add_parser("simulate", help="simulate the yacht under a heading-hold law",

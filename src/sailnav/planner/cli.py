@@ -21,9 +21,10 @@ import sys
 
 import numpy as np
 
-from sailnav.errors import ConfigError
+from sailnav.cliargs import number_arg, seed_arg
+from sailnav.errors import ConfigError, OutputError
 from sailnav.exitcodes import ExitCode
-from sailnav.io import atomic_path, atomic_write_text, package_versions
+from sailnav.io import atomic_path, atomic_write_text, ensure_writable, jsonable, package_versions
 from sailnav.planner.montecarlo import simulate
 from sailnav.planner.problem import (
     DEFAULT_MAX_MEMORY_MB,
@@ -33,13 +34,9 @@ from sailnav.planner.problem import (
 )
 from sailnav.planner.result import PlanResult
 from sailnav.planner.solver import solve
-from sailnav.sim.output import check_output_folder, json_safe, number_arg
 
 __all__ = ["build_parser", "plan_main"]
 
-
-MAX_SEED = 2**63 - 1
-"""Largest accepted ``--seed``."""
 
 MAX_PATHS = 10_000_000
 """Largest accepted ``--mc``."""
@@ -76,7 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=number_arg(0.0, 1.0e6, lo_open=True), help="Monte Carlo time "
                    "step, > 0 (default: dr / (10 s_max)); at most "
                    f"{MAX_MC_STEPS:.0e} steps in all")
-    p.add_argument("--seed", type=number_arg(0, MAX_SEED, integer=True), default=0,
+    p.add_argument("--seed", type=seed_arg(), default=0,
                    help="Monte Carlo seed, an integer in [0, 2**63 - 1] (default 0)")
     p.add_argument("--no-figures", action="store_true", help="do not draw figures")
     return p
@@ -134,7 +131,7 @@ def plan_main(argv: list[str] | None = None) -> int:
     try:
         problem = _problem(ns)
         start = _mc_start(ns, problem) if ns.mc > 0 else None
-        out = check_output_folder(ns.out)
+        out = ensure_writable(ns.out)
         plan = solve(problem)
         summary: dict = {"problem": problem.model_dump(), "grid": [plan.grid.n_r, 2,
                          plan.grid.n_theta], "sweeps": plan.stats.sweeps,
@@ -157,6 +154,9 @@ def plan_main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return ExitCode.BAD_INPUT
+    except OutputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return ExitCode.OUTPUT
     written: list[str] = []
     try:
         import tomli_w
@@ -166,7 +166,7 @@ def plan_main(argv: list[str] | None = None) -> int:
         atomic_write_text(out / "problem.toml",
                           tomli_w.dumps({"planner": problem.model_dump(exclude_none=True)}))
         written.append("problem.toml")
-        atomic_write_text(out / "summary.json", json.dumps(json_safe(summary), indent=2,
+        atomic_write_text(out / "summary.json", json.dumps(jsonable(summary), indent=2,
                                                            default=str, allow_nan=False))
         written.append("summary.json")
         if not ns.no_figures:

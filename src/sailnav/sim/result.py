@@ -11,9 +11,8 @@ import numpy as np
 import xarray as xr
 
 from sailnav.errors import ConfigError
-from sailnav.io import atomic_path, package_versions
+from sailnav.io import atomic_path, jsonable, package_versions
 from sailnav.model.yacht import INPUT_NAMES, STATE_NAMES
-from sailnav.sim.output import json_safe
 
 __all__ = ["SimResult"]
 
@@ -72,7 +71,7 @@ class SimResult:
             if n in ds:
                 ds[n].attrs["units"] = "rad"
         ds.attrs.update(status=self.status, message=self.message,
-                        meta=json.dumps(json_safe(self.meta), default=str, allow_nan=False),
+                        meta=json.dumps(jsonable(self.meta), default=str, allow_nan=False),
                         versions=json.dumps(package_versions()))
         return ds
 

@@ -19,8 +19,8 @@ from enum import StrEnum
 import numpy as np
 
 from sailnav.model.yacht import YachtModel
+from sailnav.sim.bounds import MAX_SIM_DURATION, MAX_SIM_STEPS
 from sailnav.sim.integrators import Disturbance, RK4Integrator, WindSampler
-from sailnav.sim.output import MAX_SIM_DURATION, MAX_SIM_STEPS
 from sailnav.sim.result import SimResult
 from sailnav.wind.base import Wind
 

@@ -54,14 +54,16 @@ def planner_problem(sc: Scenario) -> dict:
                       "wind_speed": float(w.speed), "tws_unit": "m/s",
                       "speed_unit": "m/s" if p.polar == "model" else "kn"},
             "grid": {"dr": p.dr, "dtheta": float(np.deg2rad(p.dtheta_deg)),
-                     "controls": p.controls}}
+                     "controls": p.controls},
+            "solver": {"max_memory_mb": p.max_memory_mb}}
 
 
 @functools.lru_cache(maxsize=16)
-def _plan(boat: str, problem_json: str, polar_source: str, tws: float):  # noqa: ANN202
+def _plan(boat: str, problem_json: str, polar_source: str, tws: float,  # noqa: ANN202
+          source: str = "scenario"):
     from sailnav.planner import PlannerProblem, solve
 
-    problem = PlannerProblem.from_mapping(json.loads(problem_json), "scenario [planner]")
+    problem = PlannerProblem.from_mapping(json.loads(problem_json), f"{source} [planner]")
     pol = polar(boat, polar_source, tws) if polar_source == "model" else None
     return solve(problem, pol)
 
@@ -69,7 +71,7 @@ def _plan(boat: str, problem_json: str, polar_source: str, tws: float):  # noqa:
 def plan(sc: Scenario):  # noqa: ANN201 - PlanResult
     """The solved plan of a scenario (cached by its planner settings and polar)."""
     return _plan(sc.boat, json.dumps(planner_problem(sc), sort_keys=True), sc.planner.polar,
-                 float(sc.wind.speed))
+                 float(sc.wind.speed), sc.source)
 
 
 @functools.lru_cache(maxsize=16)

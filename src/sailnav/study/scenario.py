@@ -14,6 +14,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from sailnav.cliargs import MAX_SEED
 from sailnav.control.settings import NMPCSettings
 from sailnav.errors import ConfigError, load_toml, validate_mapping
 from sailnav.io.names import SafeName
@@ -31,11 +32,11 @@ __all__ = [
     "Scenario",
     "SimSpec",
     "StartSpec",
+    "check_planner",
     "load_scenario",
+    "resolve_files",
 ]
 
-MAX_SEED = 2**63 - 1
-"""Largest run seed (seeds are stored as signed 64-bit integers in the result files)."""
 
 CONTROLLER_KINDS = ("baseline", "aware", "los")
 """``baseline``: the paper's NMPC (eq 2); ``aware``: the controllability-aware NMPC (eq 20);
@@ -116,6 +117,7 @@ class PlannerSpec(_Strict):
     polar: Annotated[str, Field(min_length=1, max_length=4096)] = "model"
     rule: Literal["nearest", "majority"] = "majority"
     switch_motion: Literal["hold", "coast"] = "coast"
+    max_memory_mb: Annotated[float, Field(gt=0, le=1.0e7, allow_inf_nan=False)] = 2000.0
 
     @model_validator(mode="after")
     def _rollout_only(self) -> PlannerSpec:
@@ -254,7 +256,10 @@ class Scenario(_Strict):
             else:
                 data[key] = val
         out = validate_mapping(Scenario, data, f"{self.source} (modified)")
-        return out.model_copy(update={"source": self.source})
+        out = out.model_copy(update={"source": self.source})
+        if "planner" in changes or "goal" in changes or "wind" in changes:
+            check_planner(out)
+        return out
 
     def resolved(self) -> dict[str, Any]:
         """The scenario with every default filled in (stored next to results)."""
@@ -315,6 +320,21 @@ def resolve_files(sc: Scenario, base: Path) -> Scenario:
     return sc.model_copy(update=updates)
 
 
+def check_planner(sc: Scenario) -> Scenario:
+    """Validate the planner problem a scenario implies (ranges, grid memory) before any run.
+
+    Raises
+    ------
+    sailnav.errors.ConfigError
+        Naming the scenario file, its ``[planner]`` table and the planner's own key.
+    """
+    from sailnav.planner import PlannerProblem
+    from sailnav.study.cache import planner_problem
+
+    PlannerProblem.from_mapping(planner_problem(sc), f"{sc.source} [planner]")
+    return sc
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario file.
 
@@ -332,4 +352,4 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ConfigError(f"{path}: not a TOML table", source=str(path))
     sc = validate_mapping(Scenario, data, str(path))
     sc = sc.model_copy(update={"source": str(path)})
-    return resolve_files(sc, path.resolve().parent)
+    return check_planner(resolve_files(sc, path.resolve().parent))

@@ -86,6 +86,9 @@ def allowed_outputs(argv: list[str], cwd: Path) -> list[Path]:
             p = p if p.is_absolute() else cwd / p
             if flag == "--out":
                 last = str(p)
+                # "a/sub/../out" makes the OS create a/sub on the way: allowed, it was named
+                parts = p.parts
+                outs += [Path(*parts[:k]) for k in range(1, len(parts)) if parts[k] == ".."]
             else:
                 outs.append(p.parent)
     outs.append(Path(last) if last is not None else cwd / "out")
@@ -141,9 +144,9 @@ def _file_arg(ws: Workspace, ch: Any, kind: str, valid: Path, notes: list[str],
 
 
 def _out_arg(ws: Workspace, ch: Any, notes: list[str], bad_only: bool = False) -> str:
-    opts = ["file", "under_file", "unwritable", "empty"]
-    if not bad_only:
-        opts = ["normal"] * 6 + ["dotdot"] + opts
+    opts = ["file", "under_file", "unwritable"]
+    if not bad_only:  # an empty --out (the working directory) is valid, but not cheap
+        opts = ["normal"] * 6 + ["dotdot", "empty"] + opts
     what = ch.choice(opts)
     if what == "normal":
         return str(ws.out)

@@ -353,4 +353,26 @@ def run_cli(argv: list[str], root: Path, cwd: Path, out: list[Path] | None, limi
                if not (os.path.normpath(p) + os.sep).startswith(allowed) and p != str(log)]
         if new:
             return Outcome("escape", f"created outside --out: {sorted(new)[:3]}", dt)
+    if code == 0:
+        junk = _garbage_outputs(root, before, tail)
+        if junk:
+            return Outcome("garbage", junk, dt)
     return Outcome("ok" if code == 0 else "rejected", f"exit {code}", dt)
+
+
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not JSON")
+
+
+def _garbage_outputs(root: Path, before: set[str], console: str) -> str:
+    """Why a call that exited 0 still produced garbage ('' if it did not): a JSON output
+    holding ``NaN``/``Infinity`` (not JSON), or a run reported non-finite."""
+    for p in sorted(_snapshot(root) - before):
+        if p.endswith(".json") and os.path.isfile(p):
+            try:
+                json.loads(Path(p).read_text(), parse_constant=_no_constant)
+            except ValueError as exc:
+                return f"exit 0 but {Path(p).name}: {exc}"
+    if "nonfinite" in console or "non-finite" in console:
+        return f"exit 0 but the run went non-finite: {console[-160:]}"
+    return ""

@@ -233,6 +233,28 @@ def _nodes(doc: Any, prefix: tuple = ()) -> list[tuple[tuple, Any]]:
     return out
 
 
+def _pick_path(doc: Any, ch: Any, tables_only: bool = False) -> tuple:
+    """A key path, chosen table by table (so that a long array does not crowd out the
+    scalars): at each level stop at the container (1 in 3) or descend into a child."""
+    path: tuple = ()
+    cur = doc
+    while True:
+        if isinstance(cur, dict) and cur:
+            keys: list = list(cur)
+        elif isinstance(cur, list) and cur:
+            keys = list(range(len(cur)))
+        else:
+            return path
+        if tables_only:
+            keys = [k for k in keys if isinstance(cur[k], dict | list)]
+            if not keys:
+                return path
+        if path and ch.choice((False, False, True)):
+            return path
+        k = ch.choice(keys)
+        path, cur = (*path, k), cur[k]
+
+
 def _get(doc: Any, path: tuple) -> Any:
     for p in path:
         doc = doc[p]
@@ -262,7 +284,7 @@ def _mutate_doc(kind: str, label: str, doc: dict, ch: Any) -> Case:
     nodes = _nodes(doc)
     op = ch.choice(("replace", "replace", "replace", "drop", "add", "raw", "table"))
     if op in ("replace", "raw", "drop"):
-        path, _ = ch.choice(nodes)
+        path = _pick_path(doc, ch)
         if op == "drop":
             parent = _get(doc, path[:-1])
             if isinstance(parent, list):

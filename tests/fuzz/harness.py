@@ -366,8 +366,18 @@ def _no_constant(name: str) -> Any:
 
 def _garbage_outputs(root: Path, before: set[str], console: str) -> str:
     """Why a call that exited 0 still produced garbage ('' if it did not): a JSON output
-    holding ``NaN``/``Infinity`` (not JSON), or a run reported non-finite."""
+    holding ``NaN``/``Infinity`` (not JSON), a ``.pol`` that does not read back finite, or
+    a run reported non-finite."""
     for p in sorted(_snapshot(root) - before):
+        if p.endswith(".pol") and os.path.isfile(p):
+            from sailnav.model.polar import Polar
+
+            try:
+                bad = floats_finite(Polar.read_pol(p))
+            except ConfigError as exc:
+                bad = [str(exc)[:120]]
+            if bad:
+                return f"exit 0 but {Path(p).name}: {', '.join(bad[:3])}"
         if p.endswith(".json") and os.path.isfile(p):
             try:
                 json.loads(Path(p).read_text(), parse_constant=_no_constant)

@@ -97,6 +97,23 @@ PLANNER_BASE: dict[str, Any] = {
         "solver": {"max_sweeps": 50},
     }
 }
+
+
+def _resolved(kind: str) -> tuple[str, dict[str, Any]]:
+    """A shipped file with every default written out, so that optional keys get mutated too."""
+    if kind == "scenario":
+        from sailnav.study.scenario import load_scenario
+
+        return "tiny_resolved.toml", load_scenario(_TESTDATA / "tiny_scenario.toml").resolved()
+    if kind == "study":
+        from sailnav.study.spec import validate_study_mapping
+
+        spec = validate_study_mapping(_read(_TESTDATA / "tiny_study.toml"), "tiny_study")
+        return "tiny_study_resolved.toml", spec.model_dump(mode="json", exclude_none=True)
+    from sailnav.planner.problem import PlannerProblem
+
+    pp = PlannerProblem.from_mapping(PLANNER_BASE["planner"])
+    return "planner_resolved.toml", {"planner": pp.model_dump(mode="json", exclude_none=True)}
 """A small valid planner file (the ``[planner]`` table of ``PlannerProblem.from_toml``)."""
 
 
@@ -120,19 +137,23 @@ def base_documents(kind: str) -> list[tuple[str, Any]]:
     """
     if kind == "scenario":
         docs = [(p.name, _read(p)) for p in sorted((ROOT / "scenarios").glob("*.toml"))]
-        return [("tiny_scenario.toml", _read(_TESTDATA / "tiny_scenario.toml")), *docs]
+        return [("tiny_scenario.toml", _read(_TESTDATA / "tiny_scenario.toml")),
+                _resolved(kind), *docs]
     if kind == "boat":
         return [("xiao_jouffroy_12m.toml", _read(_DATA / "xiao_jouffroy_12m.toml"))]
     if kind == "study":
         return [("tiny_study.toml", _read(_TESTDATA / "tiny_study.toml")),
                 ("comparison_winds.toml", _read(ROOT / "studies" / "comparison_winds.toml")),
-                ("comparison_200.toml", _read(ROOT / "studies" / "comparison_200.toml"))]
+                ("comparison_200.toml", _read(ROOT / "studies" / "comparison_200.toml")),
+                _resolved(kind)]
     if kind == "planner":
         rel = copy.deepcopy(PLANNER_BASE)
         rel["planner"]["polar"] = {"source": "boat.pol", "wind_speed": 4.0}
         whole = copy.deepcopy(PLANNER_BASE["planner"])
+        full = _resolved(kind)
+        full[1]["planner"]["polar"]["max_speed"] = 4.0
         return [("planner.toml", copy.deepcopy(PLANNER_BASE)), ("planner_relpolar.toml", rel),
-                ("planner_whole.toml", whole)]
+                ("planner_whole.toml", whole), full]
     if kind == "polar":
         return [("sun_odyssey_40_8kn.pol", (_DATA / "sun_odyssey_40_8kn.pol").read_text()),
                 ("three_columns.pol", _synthetic_polar())]

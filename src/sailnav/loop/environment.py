@@ -46,16 +46,20 @@ class Environment:
         return cls(wind, waves, w0)
 
 
-def reference_wind(sc: Scenario, wind: object, w0: tuple[float, float]) -> object:
-    """The wind the nominal plan is rolled out in (``planner.reference_wind``).
+def reference_wind(sc: Scenario, wind: object, w0: tuple[float, float],
+                   t0: float = 0.0) -> object:
+    """The wind a plan made at ``t0`` is rolled out in (``planner.reference_wind``).
 
-    ``w0``: the wind's speed and direction at t = 0.
+    ``w0``: the wind's speed and direction at ``t0`` (the start, or the start of a
+    mission's leg). ``"realised"``: the wind that will blow; ``"forecast"``: the wind
+    expected at ``t0``; ``"planner"``: the direction at ``t0`` turning at the planner's drift.
     """
     kind = sc.planner.reference_wind
     if kind == "realised":
         return wind
     if kind == "forecast":
-        return ForecastView(wind, 0.0)
+        return ForecastView(wind, t0)
     span = sc.duration + 10.0
     drift = cache.planner_problem(sc)["drift"]
-    return ScriptedShiftWind(w0[0], w0[1], w0[1] + drift * span, 0.0, span)
+    return ScriptedShiftWind(w0[0], w0[1] - drift * t0, w0[1] + drift * (span - t0), 0.0,
+                             span)

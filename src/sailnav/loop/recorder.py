@@ -51,13 +51,17 @@ class Recorder:
         self.max_slack = np.zeros(n_steps)
         self.cost = np.zeros(n_steps)
         self.step_time = np.zeros(n_steps)
+        self.leg = np.zeros(n_steps, dtype=int)
         self.pred_margin_min = np.full((n_steps, len(MARGIN_NAMES)), np.nan)
         self.predicted = np.full((n_steps, horizon + 1, 2), np.nan)
 
     def add(self, t: float, x: np.ndarray, u: np.ndarray, wind: np.ndarray,
             wind_meas: np.ndarray, ref: np.ndarray, info: StepInfo,
-            step_time: float = float("nan")) -> None:
-        """Record one control step (``step_time``: the whole step as the loop timed it)."""
+            step_time: float = float("nan"), leg: int = 0) -> None:
+        """Record one control step.
+
+        ``step_time``: the whole step as the loop timed it; ``leg``: the mission leg sailed.
+        """
         k = self.n
         self.t[k] = t
         self.x[k] = x
@@ -72,6 +76,7 @@ class Recorder:
         self.max_slack[k] = info.max_slack
         self.cost[k] = info.cost
         self.step_time[k] = step_time
+        self.leg[k] = leg
         if info.predicted is not None:
             p_xy = np.asarray(info.predicted)[: self.predicted.shape[1], :2]
             self.predicted[k, : len(p_xy)] = p_xy
@@ -83,4 +88,4 @@ class Recorder:
         n = self.n
         return {k: getattr(self, k)[:n] for k in (
             "t", "x", "u", "wind", "wind_meas", "ref", "solve_time", "iterations", "success",
-            "fallback", "max_slack", "cost", "step_time", "pred_margin_min", "predicted")}
+            "fallback", "max_slack", "cost", "step_time", "leg", "pred_margin_min", "predicted")}

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -57,26 +58,76 @@ def initial_state(sc: Scenario, model: object, w0: tuple[float, float]) -> np.nd
     return np.array([sc.start.x, sc.start.y, 0.0, psi0, sc.start.speed, 0.0, 0.0, 0.0])
 
 
-def _reference(sc: Scenario, env: Environment, horizon: int
-               ) -> tuple[ReferenceProvider, object]:
-    """The reference provider and the nominal path (the plan rolled out from the start).
+class Legs:
+    """The goals of a run in order, and the reference of the leg being sailed.
 
-    The nominal path is rolled out open-loop in the wind ``planner.reference_wind`` names,
-    starting on the tack the boat is on; it is what path RMSE is measured against.
+    A leg's reference is planned when the leg starts: for the first leg from the scenario's
+    start at t = 0, for a mission's next leg from the boat at the sample it arrived at the
+    previous waypoint, on the tack the boat is on. Each leg's nominal path (the plan rolled
+    out open-loop in the wind ``planner.reference_wind`` names) is kept, up to the start of
+    the next leg: together they are the path RMSE is measured against.
     """
-    plan = cache.plan(sc)
-    dtc = sc.sim.dt_control
-    start = np.array([sc.start.x, sc.start.y])
-    goal = np.array([sc.goal.x, sc.goal.y])
-    tack0 = int(tack_from_heading(np.deg2rad(sc.start.heading_deg), env.w0[1]))
-    nominal = rollout(plan, start, goal, reference_wind(sc, env.wind, env.w0), tack=tack0,
-                      dt=dtc, t_max=sc.duration + 20 * dtc, rule=sc.planner.rule,
-                      switch_motion=sc.planner.switch_motion)
-    if sc.planner.mode == "online":
-        online = OnlinePlanner(plan, goal, dt=dtc, horizon=horizon, rule=sc.planner.rule,
-                               switch_motion=sc.planner.switch_motion)
-        return OnlineReference(online), nominal
-    return RolloutReference(window_of(nominal), sc.planner.timing, dtc), nominal
+
+    def __init__(self, sc: Scenario, env: Environment, horizon: int):
+        self.sc, self.env, self.horizon = sc, env, horizon
+        self.goals = sc.legs
+        self.index = 0
+        self.arrival_times = [float("nan")] * len(self.goals)
+        self._nominal: list[object] = []
+        self._starts: list[float] = []
+        start = np.array([sc.start.x, sc.start.y])
+        self.provider = self._plan(start, np.deg2rad(sc.start.heading_deg), 0.0, env.w0)
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The NED position of the current leg's goal."""
+        g = self.goals[self.index]
+        return np.array([g.x, g.y])
+
+    def _plan(self, position: np.ndarray, heading: float, t0: float,
+              w0: tuple[float, float]) -> ReferenceProvider:
+        sc, dtc = self.sc, self.sc.sim.dt_control
+        plan = cache.plan(sc, self.index)
+        tack = int(tack_from_heading(heading, w0[1]))
+        nominal = rollout(plan, position, self.goal, reference_wind(sc, self.env.wind, w0, t0),
+                          tack=tack, t0=t0, dt=dtc, t_max=sc.duration - t0 + 20 * dtc,
+                          rule=sc.planner.rule, switch_motion=sc.planner.switch_motion)
+        self._nominal.append(nominal)
+        self._starts.append(t0)
+        if sc.planner.mode == "online":
+            online = OnlinePlanner(plan, self.goal, dt=dtc, horizon=self.horizon,
+                                   rule=sc.planner.rule, switch_motion=sc.planner.switch_motion)
+            if self.index > 0:
+                online.reset(tack)
+            return OnlineReference(online)
+        return RolloutReference(window_of(nominal), sc.planner.timing, dtc)
+
+    def arrive(self, t: float, x: np.ndarray, wind: np.ndarray) -> str | None:
+        """Record an arrival at ``t`` if ``x`` is inside the current goal; the action taken.
+
+        Returns ``None`` (not inside, or already arrived and continuing), ``"stop"``,
+        ``"continue"`` or ``"next"`` (the reference of the next leg is then planned).
+        """
+        g = self.goals[self.index]
+        if np.isfinite(self.arrival_times[self.index]) or np.hypot(*(x[:2] - self.goal)) \
+                > g.radius:
+            return None
+        self.arrival_times[self.index] = t
+        if g.on_arrival == "next":
+            self.index += 1
+            self.provider = self._plan(x[:2].copy(), float(x[3]), t,
+                                       (float(wind[0]), float(wind[1])))
+        return g.on_arrival
+
+    def nominal(self) -> SimpleNamespace:
+        """The legs' nominal paths joined: each up to the start of the next."""
+        cols = {k: [] for k in ("t", "x", "y", "psi", "speed")}
+        for i, ref in enumerate(self._nominal):
+            t_end = self._starts[i + 1] if i + 1 < len(self._starts) else np.inf
+            keep = np.asarray(ref.t) < t_end
+            for k in cols:
+                cols[k].append(np.asarray(getattr(ref, k))[keep])
+        return SimpleNamespace(**{k: np.concatenate(v) for k, v in cols.items()})
 
 
 def run(scenario: Scenario, seed: int | None = None, *,
@@ -105,7 +156,7 @@ def run(scenario: Scenario, seed: int | None = None, *,
     model = cache.plant_model(sc.boat)
     controller = cache.controller(sc)
     controller.reset()
-    references, nominal = _reference(sc, env, controller.horizon)
+    legs = Legs(sc, env, controller.horizon)
     meter = WindMeter(sc.measurement.wind_speed_noise,
                       np.deg2rad(sc.measurement.wind_direction_noise_deg), noise_rng)
     plant = Plant(model, env.wind, disturbance=env.waves, dt=sc.sim.dt,
@@ -114,7 +165,6 @@ def run(scenario: Scenario, seed: int | None = None, *,
     dtc = sc.sim.dt_control
     n_steps = int(round(sc.duration / dtc))
     n_h = controller.horizon
-    goal = np.array([sc.goal.x, sc.goal.y])
     rec = Recorder(n_steps, n_h, controller.families)
     x = initial_state(sc, model, env.w0)
     status, message, t = Status.COMPLETED, "", 0.0
@@ -124,14 +174,14 @@ def run(scenario: Scenario, seed: int | None = None, *,
         step0 = time.perf_counter()
         w_true = plant.wind_at(t)[0]
         w_meas = meter.measure(w_true)
-        ref = references.at(t, x[:2], x[3], w_meas)
+        ref = legs.provider.at(t, x[:2], x[3], w_meas)
         forecast = None
         if controller.wants_forecast:
             f = env.wind.forecast(t, t + dtc * np.arange(n_h))
             forecast = np.column_stack([np.ravel(f.speed), np.ravel(f.direction_to)])
         u, info = controller.step(x, t, ref, w_meas, forecast)
         rec.add(t, x, u, w_true, w_meas, ref.sample([t])[0], info,
-                step_time=time.perf_counter() - step0)
+                step_time=time.perf_counter() - step0, leg=legs.index)
         x, st, msg, t_stop = plant.advance(x, u, t, dtc)
         if progress is not None:
             progress(k + 1, n_steps)
@@ -139,12 +189,14 @@ def run(scenario: Scenario, seed: int | None = None, *,
             status, message, t = st, msg, t_stop
             break
         t = (k + 1) * dtc
-        if sc.sim.stop_at_goal and np.hypot(*(x[:2] - goal)) <= sc.goal.radius:
+        action = legs.arrive(t, x, plant.wind_at(t)[0])
+        if action == "stop":
             status, message = Status.ARRIVED, "reached the goal radius"
             break
     wall = time.perf_counter() - wall0
     records = rec.records()
     return RunResult.from_records(
         scenario=sc, seed=seed, records=records, x_final=x, t_final=t, status=status.value,
-        message=message, nominal=nominal, model=model, wall_time=wall,
-        controller_name=sc.controller.kind, pred_margins=records["pred_margin_min"])
+        message=message, nominal=legs.nominal(), model=model, wall_time=wall,
+        controller_name=sc.controller.kind, pred_margins=records["pred_margin_min"],
+        leg_final=legs.index)

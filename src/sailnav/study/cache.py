@@ -37,8 +37,11 @@ def polar(boat: str, source: str, tws: float) -> Polar:
     return load_polar(source)
 
 
-def planner_problem(sc: Scenario) -> dict:
-    """The planner settings of a scenario in the planner's own schema (physical units)."""
+def planner_problem(sc: Scenario, leg: int = 0) -> dict:
+    """The planner settings of a scenario's leg in the planner's own schema (physical units).
+
+    The legs differ only in the target radius (the planner is relative to its goal).
+    """
     import numpy as np
 
     from sailnav.planner.problem import GIVEN_POLAR
@@ -48,7 +51,7 @@ def planner_problem(sc: Scenario) -> dict:
     sde = getattr(w, "kind", None) == "sde"
     drift = (w.drift if sde else 0.0) if p.drift == "wind" else p.drift
     vol = (w.sigma if sde else 0.0) if p.volatility == "wind" else p.volatility
-    return {"target_radius": sc.goal.radius, "r_max": p.r_max, "tack_time": p.tack_time,
+    return {"target_radius": sc.legs[leg].radius, "r_max": p.r_max, "tack_time": p.tack_time,
             "drift": float(drift), "volatility": float(vol),
             "polar": {"source": GIVEN_POLAR if p.polar == "model" else p.polar,
                       "wind_speed": float(w.speed), "tws_unit": "m/s",
@@ -68,10 +71,10 @@ def _plan(boat: str, problem_json: str, polar_source: str, tws: float,  # noqa: 
     return solve(problem, pol)
 
 
-def plan(sc: Scenario):  # noqa: ANN201 - PlanResult
-    """The solved plan of a scenario (cached by its planner settings and polar)."""
-    return _plan(sc.boat, json.dumps(planner_problem(sc), sort_keys=True), sc.planner.polar,
-                 float(sc.wind.speed), sc.source)
+def plan(sc: Scenario, leg: int = 0):  # noqa: ANN201 - PlanResult
+    """The solved plan of a scenario's leg (cached by its planner settings and polar)."""
+    return _plan(sc.boat, json.dumps(planner_problem(sc, leg), sort_keys=True),
+                 sc.planner.polar, float(sc.wind.speed), sc.source)
 
 
 @functools.lru_cache(maxsize=16)

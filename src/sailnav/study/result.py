@@ -63,23 +63,85 @@ def path_distance(points: np.ndarray, path: np.ndarray) -> np.ndarray:
     return np.min(np.linalg.norm(points[:, None, :] - proj, axis=2), axis=1)
 
 
-def _events(t: np.ndarray, aw: np.ndarray, fallback: np.ndarray, dist: np.ndarray,
-            radius: float, status: str, message: str, t_final: float) -> list[dict]:
+def goals_of(scenario: dict[str, Any]) -> list[dict[str, Any]]:
+    """The goals of a resolved scenario in order: the mission's waypoints, or the goal."""
+    mission = scenario.get("mission")
+    return list(mission["waypoints"]) if mission else [scenario["goal"]]
+
+
+def leg_samples(leg: np.ndarray, i: int) -> np.ndarray:
+    """Sample indices of leg ``i``: the samples sailed on it and the one it ended at."""
+    idx = np.nonzero(leg == i)[0]
+    if idx.size and idx[-1] + 1 < len(leg) and leg[idx[-1] + 1] != i:
+        idx = np.append(idx, idx[-1] + 1)
+    return idx
+
+
+def _arrivals(t: np.ndarray, x: np.ndarray, leg: np.ndarray, goals: list[dict]
+              ) -> list[float]:
+    """First sample time within each goal's radius, on its own leg (NaN: not reached)."""
+    out = []
+    for i, g in enumerate(goals):
+        idx = leg_samples(leg, i)
+        d = np.hypot(x[idx, 0] - g["x"], x[idx, 1] - g["y"])
+        inside = np.nonzero(d <= g["radius"])[0]
+        out.append(float(t[idx[inside[0]]]) if inside.size else float("nan"))
+    return out
+
+
+def _events(t: np.ndarray, aw: np.ndarray, fallback: np.ndarray, arrivals: list[float],
+            goals: list[dict], status: str, message: str, t_final: float) -> list[dict]:
     ev: list[dict] = []
     side = np.sign(aw)
     for k in np.nonzero(side[1:] * side[:-1] < 0)[0]:
         kind = "tack" if abs(aw[k]) < np.pi / 2 else "gybe"
         ev.append({"t": float(t[k + 1]), "kind": kind,
                    "detail": "wind to starboard" if side[k + 1] < 0 else "wind to port"})
-    inside = np.nonzero(dist <= radius)[0]
-    if inside.size:
-        ev.append({"t": float(t[inside[0]]), "kind": "arrival",
-                   "detail": f"within {radius} m of the goal"})
+    for i, (ta, g) in enumerate(zip(arrivals, goals, strict=True)):
+        if np.isfinite(ta):
+            what = "the goal" if len(goals) == 1 else f"waypoint {i}"
+            ev.append({"t": ta, "kind": "arrival", "leg": i,
+                       "detail": f"within {g['radius']} m of {what}"})
     for k in np.nonzero(fallback)[0]:
         ev.append({"t": float(t[k]), "kind": "solver_fallback", "detail": "failed solve"})
     if status not in ("completed", "arrived"):
         ev.append({"t": float(t_final), "kind": status, "detail": message})
     return sorted(ev, key=lambda e: e["t"])
+
+
+def _timing(prefix: str, ms: np.ndarray, with_min: bool = False) -> dict[str, float]:
+    """Median, 95th percentile and maximum (and minimum) of step times in ms (NaN: none)."""
+    ms = ms[np.isfinite(ms)]
+    out = {"min": float(ms.min()) if ms.size else np.nan} if with_min else {}
+    out.update(median=float(np.median(ms)) if ms.size else np.nan,
+               p95=float(np.percentile(ms, 95)) if ms.size else np.nan,
+               max=float(ms.max()) if ms.size else np.nan)
+    return {f"{prefix}_{k}": v for k, v in out.items()}
+
+
+def _leg_metrics(i: int, goal: dict, t: np.ndarray, p: np.ndarray, leg: np.ndarray,
+                 dt: np.ndarray, low: np.ndarray, dist_path: np.ndarray, fb: np.ndarray,
+                 solve_ms: np.ndarray, step_ms: np.ndarray) -> dict[str, Any]:
+    """Metrics of leg ``i`` (its samples, and its steps: the intervals that start on it)."""
+    idx = leg_samples(leg, i)
+    steps = np.nonzero(leg[:-1] == i)[0]
+    out: dict[str, Any] = {"leg": i, "goal_x": goal["x"], "goal_y": goal["y"],
+                           "radius": goal["radius"], "started": bool(idx.size)}
+    if not idx.size:
+        out.update(arrival_time=np.nan, min_distance=np.nan, final_distance=np.nan,
+                   time_low_controllability=np.nan, rmse_path=np.nan, fallbacks=0)
+        return out
+    d = np.hypot(p[idx, 0] - goal["x"], p[idx, 1] - goal["y"])
+    inside = np.nonzero(d <= goal["radius"])[0]
+    out.update(
+        start_time=float(t[idx[0]]),
+        arrival_time=float(t[idx[inside[0]]]) if inside.size else np.nan,
+        min_distance=float(d.min()), final_distance=float(d[-1]),
+        time_low_controllability=float(np.sum(dt[steps][low[steps]])),
+        rmse_path=float(np.sqrt(np.mean(dist_path[steps] ** 2))) if steps.size else np.nan,
+        fallbacks=int(np.sum(fb[steps])),
+        **_timing("solve_ms", solve_ms[steps]), **_timing("step_ms", step_ms[steps]))
+    return out
 
 
 @dataclass
@@ -114,13 +176,14 @@ class RunResult:
     status: str
     message: str = ""
     nominal: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
+    legs: list[dict[str, Any]] = field(default_factory=list)
 
     # -------------------------------------------------------------- building
     @classmethod
     def from_records(cls, *, scenario: Any, seed: int, records: dict, x_final: np.ndarray,
                      t_final: float, status: str, message: str, nominal: Any,
                      model: YachtModel, wall_time: float, controller_name: str,
-                     pred_margins: np.ndarray) -> RunResult:
+                     pred_margins: np.ndarray, leg_final: int = 0) -> RunResult:
         """Assemble the dataset, margins, events and metrics of a finished loop."""
         from sailnav.analysis.margins import Margins, MarginSettings
         from sailnav.control.settings import ConstraintSettings
@@ -163,6 +226,8 @@ class RunResult:
             aw_angle=("time", aw), sail_angle=("time", sail_angle),
             solve_time=("time", pad(records["solve_time"])),
             step_time=("time", pad(records.get("step_time", np.full(n, np.nan)))),
+            leg=("time", np.append(np.asarray(records.get("leg", np.zeros(n)), dtype=int),
+                                   int(leg_final))),
             iterations=("time", pad(records["iterations"])),
             solve_success=("time", pad(np.asarray(records["success"], dtype=float))),
             fallback=("time", pad(np.asarray(records["fallback"], dtype=float))),
@@ -180,12 +245,13 @@ class RunResult:
             ds["pred_x"] = (("time", "horizon"), pred[:, :, 0])
             ds["pred_y"] = (("time", "horizon"), pred[:, :, 1])
             ds["pred_x"].attrs["description"] = "controller's predicted North position"
-        goal = np.array([scenario.goal.x, scenario.goal.y])
-        dist = np.hypot(*(x[:, :2] - goal).T)
+        resolved = scenario.resolved()
+        goals = goals_of(resolved)
+        arrivals = _arrivals(t, x, ds.leg.values, goals)
         fb = np.asarray(records["fallback"], dtype=bool)
-        events = _events(t, aw, np.append(fb, False), dist, scenario.goal.radius, status,
-                         message, t_final)
-        res = cls(data=ds, metrics={}, events=events, scenario=scenario.resolved(), seed=seed,
+        events = _events(t, aw, np.append(fb, False), arrivals, goals, status, message,
+                         t_final)
+        res = cls(data=ds, metrics={}, events=events, scenario=resolved, seed=seed,
                   status=status, message=message, nominal=nom)
         res.metrics = res.compute_metrics(wall_time=wall_time, controller=controller_name)
         return res
@@ -193,55 +259,57 @@ class RunResult:
     # --------------------------------------------------------------- metrics
     def compute_metrics(self, wall_time: float = float("nan"),
                         controller: str = "") -> dict[str, Any]:
-        """Scalar metrics of the run.
+        """Scalar metrics of the run (and, in :attr:`legs`, of each leg of a mission).
 
         ``rmse_path``: RMS over the control steps of the distance from the realised position
         to the nearest point of the nominal reference path (the polyline of the planned
         path); ``rmse_time``: RMS of the distance to the reference point of the same time.
+        Distances and arrival refer to the final goal, on the last leg; ``elapsed_time`` is
+        the arrival time at the final goal; ``legs_completed`` counts goals reached.
         """
         ds = self.data
         t = ds.time.values
         p = np.column_stack([ds.x.values, ds.y.values])
-        goal = np.array([self.scenario["goal"]["x"], self.scenario["goal"]["y"]])
         nom = self.nominal
         dist_path = path_distance(p[:-1], nom[:, 1:3]) if len(nom) else np.full(len(p) - 1,
                                                                               np.nan)
         ref_t = np.column_stack([np.interp(t[:-1], nom[:, 0], nom[:, 1]),
                                  np.interp(t[:-1], nom[:, 0], nom[:, 2])]) if len(nom) else p[:-1]
         d_time = np.hypot(*(p[:-1] - ref_t).T)
-        dist_goal = np.hypot(*(p - goal).T)
-        radius = self.scenario["goal"]["radius"]
-        inside = np.nonzero(dist_goal <= radius)[0]
         dt = np.diff(t)
         low = np.abs(np.rad2deg(ds.aw_angle.values[:-1])) < LOW_CONTROLLABILITY_DEG
         st = ds.solve_time.values[:-1] * 1e3
-        st = st[np.isfinite(st)]
-        sp = ds.step_time.values[:-1] * 1e3 if "step_time" in ds else np.array([])
-        sp = sp[np.isfinite(sp)]
+        sp = ds.step_time.values[:-1] * 1e3 if "step_time" in ds else np.full(len(dt), np.nan)
+        fb = np.nan_to_num(ds.fallback.values[:-1]).astype(bool)
+        leg = ds.leg.values if "leg" in ds else np.zeros(len(t), dtype=int)
+        goals = goals_of(self.scenario)
+        self.legs = [_leg_metrics(i, g, t, p, leg, dt, low, dist_path, fb, st, sp)
+                     for i, g in enumerate(goals)]
+        last = self.legs[-1]
+        st, sp = st[np.isfinite(st)], sp[np.isfinite(sp)]
         m: dict[str, Any] = {
             "controller": controller,
             "status": self.status,
             "duration": float(t[-1]),
             "rmse_path": float(np.sqrt(np.mean(dist_path**2))) if len(dist_path) else np.nan,
             "rmse_time": float(np.sqrt(np.mean(d_time**2))) if len(d_time) else np.nan,
-            "final_distance": float(dist_goal[-1]),
+            "final_distance": float(np.hypot(*(p[-1] - [goals[-1]["x"], goals[-1]["y"]]))),
             "final_x": float(p[-1, 0]),
             "final_y": float(p[-1, 1]),
-            "min_distance": float(dist_goal.min()),
-            "arrival_time": float(t[inside[0]]) if inside.size else float("nan"),
+            "min_distance": last["min_distance"],
+            "arrival_time": last["arrival_time"],
+            "arrived": float(np.isfinite(last["arrival_time"])),
+            "elapsed_time": last["arrival_time"],
+            "legs_total": len(goals),
+            "legs_completed": int(sum(np.isfinite(g["arrival_time"]) for g in self.legs)),
             "n_tacks": sum(e["kind"] == "tack" for e in self.events),
             "n_gybes": sum(e["kind"] == "gybe" for e in self.events),
             "time_low_controllability": float(np.sum(dt[low])),
             "fallbacks": int(np.nansum(ds.fallback.values)),
             "success_rate": float(np.nanmean(ds.solve_success.values[:-1])) if len(dt) else 1.0,
             "max_slack": float(np.nanmax(ds.max_slack.values)) if len(dt) else 0.0,
-            "solve_ms_min": float(st.min()) if st.size else np.nan,
-            "solve_ms_median": float(np.median(st)) if st.size else np.nan,
-            "solve_ms_p95": float(np.percentile(st, 95)) if st.size else np.nan,
-            "solve_ms_max": float(st.max()) if st.size else np.nan,
-            "step_ms_median": float(np.median(sp)) if sp.size else np.nan,
-            "step_ms_p95": float(np.percentile(sp, 95)) if sp.size else np.nan,
-            "step_ms_max": float(sp.max()) if sp.size else np.nan,
+            **_timing("solve_ms", st, with_min=True),
+            **_timing("step_ms", sp),
             "wall_time": float(wall_time),
         }
         for name in MARGIN_NAMES:
@@ -266,7 +334,7 @@ class RunResult:
         ds.attrs.update(
             run_id=self.run_id, identity=dumps_json(self.identity),
             scenario=dumps_json(self.scenario), seed=str(int(self.seed)), status=self.status,
-            message=self.message, metrics=dumps_json(self.metrics),
+            message=self.message, metrics=dumps_json(self.metrics), legs=dumps_json(self.legs),
             events=dumps_json(self.events), versions=dumps_json(package_versions()))
         ds["nominal"] = (("nominal_step", "nominal_field"), self.nominal)
         ds = ds.assign_coords(nominal_field=["t", "x", "y", "psi", "speed"])
@@ -288,7 +356,8 @@ class RunResult:
         return atomic_write_text(path, dumps_json({
             "run_id": self.run_id, "identity": self.identity, "scenario": self.scenario,
             "seed": self.seed, "status": self.status, "message": self.message,
-            "metrics": self.metrics, "events": self.events, "versions": package_versions()},
+            "metrics": self.metrics, "legs": self.legs, "events": self.events,
+            "versions": package_versions()},
             indent=2))
 
     def output_files(self, folder: str | Path, stem: str | None = None) -> RunFiles:
@@ -381,7 +450,8 @@ class RunResult:
         return cls(data=data, metrics=nan_for_null(json.loads(attrs["metrics"])),
                    events=json.loads(attrs["events"]), scenario=json.loads(attrs["scenario"]),
                    seed=int(attrs["seed"]), status=attrs["status"],
-                   message=attrs.get("message", ""), nominal=nominal)
+                   message=attrs.get("message", ""), nominal=nominal,
+                   legs=[nan_for_null(g) for g in json.loads(attrs.get("legs", "[]"))])
 
     # ------------------------------------------------------------- outcome
     @property

@@ -24,7 +24,9 @@ __all__ = [
     "CONTROLLER_KINDS",
     "MAX_SEED",
     "ControllerSpec",
+    "ARRIVAL_ACTIONS",
     "GoalSpec",
+    "MissionSpec",
     "LOSSettings",
     "MeasurementSpec",
     "PaperFigures",
@@ -72,12 +74,29 @@ class StartSpec(_Strict):
     steady: bool = False
 
 
+ARRIVAL_ACTIONS = ("stop", "continue", "next")
+"""What a run does at the first control sample within a goal's radius: ``stop`` the run,
+``continue`` sailing (the reference goes on past the goal: the paper's cases), or go on to
+the ``next`` waypoint of a mission."""
+
+
 class GoalSpec(_Strict):
-    """Goal: NED position (m) and the arrival radius (m, also the planner's target)."""
+    """A goal or waypoint: NED position (m), arrival radius (m, also the planner's target).
+
+    ``on_arrival``: see :data:`ARRIVAL_ACTIONS`. Default ``"stop"`` for a single goal and for
+    a mission's last waypoint, ``"next"`` for the other waypoints.
+    """
 
     x: Coord
     y: Coord
     radius: Annotated[float, Field(gt=0, le=100)] = 3.0
+    on_arrival: Literal["stop", "continue", "next"] = "stop"
+
+
+class MissionSpec(_Strict):
+    """A mission: waypoints taken in order, each leg planned for its own goal."""
+
+    waypoints: Annotated[list[GoalSpec], Field(min_length=1, max_length=100)]
 
 
 class PlannerSpec(_Strict):
@@ -184,7 +203,6 @@ class SimSpec(_Strict):
     dt: Annotated[float, Field(gt=0, le=0.2)] = 0.05
     dt_control: Annotated[float, Field(gt=0, le=2.0)] = 0.2
     max_heel_deg: Annotated[float, Field(gt=0, le=90)] = 60.0
-    stop_at_goal: bool = False
 
 
 class MeasurementSpec(_Strict):
@@ -215,6 +233,7 @@ class Scenario(_Strict):
     seeds: Annotated[int, Field(ge=1, le=100000)] = 10
     start: StartSpec
     goal: GoalSpec
+    mission: MissionSpec | None = None
     wind: WindSpec
     waves: WaveSpec | None = None
     planner: PlannerSpec = PlannerSpec()
@@ -224,18 +243,61 @@ class Scenario(_Strict):
     paper: PaperFigures = PaperFigures()
     source: str = Field(default="<memory>", exclude=True)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _mission_defaults(cls, data: Any) -> Any:
+        """Waypoints default to ``next`` but the last; a mission's goal is its last waypoint."""
+        if not isinstance(data, dict) or not isinstance(data.get("mission"), dict):
+            return data
+        wps = data["mission"].get("waypoints")
+        if not isinstance(wps, list) or not wps or not all(isinstance(w, dict) for w in wps):
+            return data
+        wps = [dict(w) for w in wps]
+        for w in wps[:-1]:
+            w.setdefault("on_arrival", "next")
+        mission = {**data["mission"], "waypoints": wps}
+        out = {**data, "mission": mission}
+        if "goal" not in data:
+            out["goal"] = dict(wps[-1])
+        return out
+
+    @property
+    def legs(self) -> list[GoalSpec]:
+        """The goals in order: the mission's waypoints, or the one goal."""
+        return list(self.mission.waypoints) if self.mission is not None else [self.goal]
+
+    def _check_legs(self) -> None:
+        legs = self.legs
+        if self.mission is not None:
+            last = legs[-1]
+            if (self.goal.x, self.goal.y, self.goal.radius, self.goal.on_arrival) != (
+                    last.x, last.y, last.radius, last.on_arrival):
+                raise ValueError("give either [goal] or [mission] (a mission's goal is its last "
+                                 "waypoint)")
+        for i, g in enumerate(legs):
+            where = f"mission.waypoints.{i}" if self.mission is not None else "goal"
+            if g.on_arrival == "next" and i == len(legs) - 1:
+                raise ValueError(f"{where}.on_arrival = 'next' but there is no next waypoint; "
+                                 "use 'stop' or 'continue'")
+            if g.on_arrival != "next" and i < len(legs) - 1:
+                raise ValueError(f"{where}.on_arrival = {g.on_arrival!r}: a waypoint before the "
+                                 "last goes on to the 'next'")
+            a = (self.start.x, self.start.y) if i == 0 else (legs[i - 1].x, legs[i - 1].y)
+            dist = math.hypot(g.x - a[0], g.y - a[1])
+            if dist <= g.radius:
+                raise ValueError(f"{where}: the leg starts inside the goal radius ({dist:.2f} "
+                                 f"m <= {g.radius} m)" if i else f"the start is inside the "
+                                 f"goal radius ({dist:.2f} m <= {g.radius} m)")
+            if dist >= self.planner.r_max:
+                raise ValueError(f"planner.r_max ({self.planner.r_max} m) must exceed the "
+                                 f"distance of every leg ({where}: {dist:.1f} m)")
+            if self.planner.dr > g.radius / 2:
+                raise ValueError(f"planner.dr ({self.planner.dr} m) must be at most "
+                                 f"{where}.radius / 2 ({g.radius / 2} m) to resolve the target")
+
     @model_validator(mode="after")
     def _check(self) -> Scenario:
-        dist = math.hypot(self.goal.x - self.start.x, self.goal.y - self.start.y)
-        if dist <= self.goal.radius:
-            raise ValueError(f"the start is inside the goal radius ({dist:.2f} m <= "
-                             f"{self.goal.radius} m)")
-        if dist >= self.planner.r_max:
-            raise ValueError(f"planner.r_max ({self.planner.r_max} m) must exceed the distance "
-                             f"from start to goal ({dist:.1f} m)")
-        if self.planner.dr > self.goal.radius / 2:
-            raise ValueError(f"planner.dr ({self.planner.dr} m) must be at most goal.radius / 2 "
-                             f"({self.goal.radius / 2} m) to resolve the target")
+        self._check_legs()
         ratio = self.sim.dt_control / self.sim.dt
         if abs(ratio - round(ratio)) > 1e-9:
             raise ValueError(f"sim.dt_control ({self.sim.dt_control}) must be a whole multiple "
@@ -331,7 +393,8 @@ def check_planner(sc: Scenario) -> Scenario:
     from sailnav.planner import PlannerProblem
     from sailnav.study.cache import planner_problem
 
-    PlannerProblem.from_mapping(planner_problem(sc), f"{sc.source} [planner]")
+    for leg in range(len(sc.legs)):
+        PlannerProblem.from_mapping(planner_problem(sc, leg), f"{sc.source} [planner]")
     return sc
 
 

@@ -137,10 +137,10 @@ def test_paired_difference_and_counts():
     assert p["mean_lo"] < -2.0 + 0.05 and p["mean_hi"] > -2.0 - 0.05
     assert p["mean_hi"] - p["mean_lo"] < 0.1  # pairing removes the shared spread
     assert p["frac_a_lower"] == 1.0
-    c = cell_counts(["completed", "arrived", "capsized", "error", "nonfinite"],
-                    [np.nan, 30.0, np.nan, np.nan, np.nan], [0, 2, 0, np.nan, 1])
-    assert c == {"runs": 5, "success": 1, "capsized": 1, "diverged": 1, "error": 1,
-                 "with_fallbacks": 2, "fallbacks": 3}
+    c = cell_counts(["completed", "arrived", "capsized", "error", "nonfinite", "timed_out"],
+                    [np.nan, 30.0, np.nan, np.nan, np.nan, np.nan], [0, 2, 0, np.nan, 1, 0])
+    assert c == {"runs": 6, "success": 1, "capsized": 1, "diverged": 1, "error": 1,
+                 "timed_out": 1, "with_fallbacks": 2, "fallbacks": 3}
 
 
 def test_resample_exact_at_samples_and_nan_after_end():

@@ -27,6 +27,9 @@ Example (``studies/comparison_200.toml``)::
     [output]
     keep = ["x", "y", "psi", "aw_angle", "delta_r", "delta_s_bar"]
 
+    [execution]
+    run_timeout = 600.0     # s per run (default: 300 s + 10 x the scenario's duration)
+
 Unknown keys, missing keys and values out of range raise
 :class:`~sailnav.errors.ConfigError` naming the file, the key and the allowed values, before
 any run starts; so do scenario files that do not load and overrides that do not validate.
@@ -58,8 +61,11 @@ from sailnav.study.scenario import Scenario, load_scenario
 
 __all__ = [
     "KEEPABLE",
+    "MAX_ENSEMBLE_BYTES",
+    "MAX_SEED",
     "Cell",
     "ControllerEntry",
+    "ExecutionSpec",
     "OutputSpec",
     "RunTask",
     "ScenarioEntry",
@@ -70,6 +76,7 @@ __all__ = [
     "config_hash",
     "load_study",
     "run_seeds",
+    "same_study",
     "validate_study_mapping",
 ]
 
@@ -79,8 +86,22 @@ KEEPABLE = (*STATE_NAMES, "delta_r", "delta_s_bar", "wind_speed", "wind_directio
             "margin_sway", "margin_yaw_rate", "margin_roll", "margin_surge")
 """Per-step variables of a run that a study can keep in its ensemble (``output.keep``)."""
 
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
-_NAME_RULE = "letters, digits, '.', '_' and '-', starting with a letter or digit"
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
+_NAME_RULE = ("letters, digits, '.', '_' and '-', starting with a letter or digit, at most "
+              "64 characters")
+
+MAX_SEED = 2**63 - 1
+"""Largest study or bootstrap seed (stored as a 64-bit integer in the outputs)."""
+
+MAX_ENSEMBLE_BYTES = 4 * 2**30
+"""Largest ensemble (runs x time grid x kept variables, float64) a study may build."""
+
+DEFAULT_TIMEOUT_BASE = 300.0
+DEFAULT_TIMEOUT_FACTOR = 10.0
+"""Default per-run time limit: ``DEFAULT_TIMEOUT_BASE + DEFAULT_TIMEOUT_FACTOR * duration``
+seconds (room for a first-run solver compile, and a run ten times slower than real time)."""
+
+StrictCount = Annotated[int, Field(strict=True)]
 
 
 class _Strict(BaseModel):
@@ -147,9 +168,19 @@ class OutputSpec(_Strict):
 class StatsSpec(_Strict):
     """Bootstrap settings: resamples, confidence level and the bootstrap's own seed."""
 
-    bootstrap: Annotated[int, Field(ge=100, le=100000)] = 2000
+    bootstrap: Annotated[int, Field(strict=True, ge=100, le=100000)] = 2000
     confidence: Annotated[float, Field(gt=0.5, lt=1)] = 0.95
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)] = 0
+
+
+class ExecutionSpec(_Strict):
+    """How the runs execute (not part of what a run computes).
+
+    ``run_timeout``: seconds a run may take before it is stopped and recorded as
+    ``timed_out`` (default: 300 s + 10 x the scenario's duration; at most a week).
+    """
+
+    run_timeout: Annotated[float, Field(gt=0, le=7 * 86400, allow_inf_nan=False)] | None = None
 
 
 class StudySpec(_Strict):
@@ -157,14 +188,15 @@ class StudySpec(_Strict):
 
     name: str
     description: str = ""
-    seed: Annotated[int, Field(ge=0)] = 0
-    n_seeds: Annotated[int, Field(ge=1, le=100000)]
+    seed: Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)] = 0
+    n_seeds: Annotated[int, Field(strict=True, ge=1, le=100000)]
     scenarios: Annotated[list[str | ScenarioEntry], Field(min_length=1)]
     controllers: Annotated[list[ControllerEntry], Field(min_length=1)]
     pairs: list[tuple[str, str]] | None = None
     overrides: dict[str, Any] = {}
     output: OutputSpec = OutputSpec()
     statistics: StatsSpec = StatsSpec()
+    execution: ExecutionSpec = ExecutionSpec()
 
     @field_validator("name")
     @classmethod
@@ -227,6 +259,9 @@ class RunTask:
     config_hash
         Hash of everything that determines the run's record (resolved scenario, seed, kept
         variables, grid); a finished record is reused only when it matches.
+    timeout
+        Seconds the run may take (``execution.run_timeout`` or the default from the
+        duration); not part of the hash.
     """
 
     run_id: str
@@ -240,6 +275,7 @@ class RunTask:
     time_step: float
     full: bool
     config_hash: str
+    timeout: float | None = None
 
 
 @dataclass(frozen=True)
@@ -300,10 +336,13 @@ class Study:
         out = self.spec.output
         keep = tuple(out.keep)
         tasks: list[RunTask] = []
+        limit = self.spec.execution.run_timeout
         for i, seed in enumerate(self.seeds[:n]):
             for c in self.cells:
                 h = config_hash(c.scenario, seed, keep, out.time_step, out.full_runs)
-                tasks.append(RunTask(
+                timeout = limit if limit is not None else (
+                    DEFAULT_TIMEOUT_BASE + DEFAULT_TIMEOUT_FACTOR * float(c.scenario.duration))
+                tasks.append(RunTask(timeout=timeout,
                     run_id=f"{c.scenario_name}_{c.controller}_{seed}",
                     scenario_name=c.scenario_name, controller=c.controller, kind=c.kind,
                     seed_index=i, seed=seed, scenario=c.scenario, keep=keep,
@@ -314,6 +353,13 @@ class Study:
                               "or a controller label", source=self.source, key="name")
         return tasks
 
+    def identity(self) -> dict[str, Any]:
+        """What makes two studies the same study.
+
+        :meth:`resolved` without the file name, the execution settings and the seeds count.
+        """
+        return _identity(self.resolved())
+
     def resolved(self) -> dict[str, Any]:
         """The study with every default filled in, and the resolved scenario of each cell."""
         return {"study": self.spec.model_dump(mode="json"), "source": self.source,
@@ -321,6 +367,26 @@ class Study:
                 "cells": [{"scenario": c.scenario_name, "controller": c.controller,
                            "kind": c.kind, "resolved": c.scenario.resolved()}
                           for c in self.cells]}
+
+
+def _identity(resolved: dict[str, Any]) -> dict[str, Any]:
+    spec = {k: v for k, v in (resolved.get("study") or {}).items()
+            if k not in ("execution", "n_seeds")}
+    return {"study": spec, "cells": resolved.get("cells")}
+
+
+def same_study(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Whether two resolved studies (:meth:`Study.resolved`) are the same study.
+
+    Same identity, and the seeds of one a prefix of the other's: a study run with more or
+    fewer seeds is the same study.
+    """
+    try:
+        sa, sb = list(a.get("seeds") or []), list(b.get("seeds") or [])
+    except TypeError:
+        return False
+    n = min(len(sa), len(sb))
+    return _identity(a) == _identity(b) and sa[:n] == sb[:n]
 
 
 def config_hash(scenario: Scenario, seed: int, keep: tuple[str, ...], time_step: float,
@@ -385,8 +451,28 @@ def build_study(spec: StudySpec, source: str = "<memory>",
                 ctl["los"] = c.los
             s = _apply(sc, {"controller": ctl}, f"{source}: key 'controllers.{j}'")
             cells.append(Cell(name, c.name, c.kind, s))
+    _check_size(spec, cells, source)
     seeds = run_seeds(spec.seed, spec.n_seeds)
-    return Study(spec=spec, source=source, cells=tuple(cells), seeds=tuple(seeds))
+    study = Study(spec=spec, source=source, cells=tuple(cells), seeds=tuple(seeds))
+    study.tasks(1)  # run ids unique
+    return study
+
+
+def _check_size(spec: StudySpec, cells: list[Cell], source: str) -> None:
+    """Refuse an ensemble too big to hold, before anything runs."""
+    if not cells:
+        return
+    t_max = max(float(c.scenario.duration) for c in cells)
+    n_grid = int(t_max / spec.output.time_step) + 1
+    n_runs = len(cells) * spec.n_seeds
+    n_bytes = 8.0 * n_runs * n_grid * max(1, len(spec.output.keep))
+    if n_bytes > MAX_ENSEMBLE_BYTES:
+        raise ConfigError(
+            f"{source}: key 'output.time_step': the ensemble would hold {n_runs} runs x "
+            f"{n_grid} time steps x {len(spec.output.keep)} variables = "
+            f"{n_bytes / 2**30:.1f} GiB (limit {MAX_ENSEMBLE_BYTES / 2**30:.0f} GiB); use a "
+            "larger output.time_step, fewer output.keep variables or fewer seeds",
+            source=source, key="output.time_step")
 
 
 def _model_at(model: type[BaseModel], loc: tuple) -> type[BaseModel] | None:

@@ -36,7 +36,7 @@ PAIRED_METRICS = ("final_distance", "time_low_controllability", "rmse_path", "ar
 """Metrics compared between controllers seed by seed."""
 
 FAILURE_STATUSES = {"capsized": "capsized", "nonfinite": "diverged",
-                    "left_domain": "diverged", "error": "error"}
+                    "left_domain": "diverged", "error": "error", "timed_out": "timed_out"}
 """Run statuses that count as failures, and the count they fall into."""
 
 
@@ -141,12 +141,14 @@ def cell_counts(status: Sequence[str], arrival_time: Sequence[float] | np.ndarra
 
     ``success``: the run reached the goal radius (finite ``arrival_time``) and did not fail;
     ``capsized``, ``diverged`` (non-finite state or left the domain), ``error`` (the run
-    raised): see :data:`FAILURE_STATUSES`; ``with_fallbacks``: runs with at least one solver
-    fallback; ``fallbacks``: their total.
+    raised or its worker died), ``timed_out`` (stopped at its time limit): see
+    :data:`FAILURE_STATUSES`; ``with_fallbacks``: runs with at least one solver fallback;
+    ``fallbacks``: their total.
     """
     arr = np.asarray(arrival_time, dtype=float)
     fb = np.nan_to_num(np.asarray(fallbacks, dtype=float), nan=0.0)
     c = {"runs": len(status), "success": 0, "capsized": 0, "diverged": 0, "error": 0,
+         "timed_out": 0,
          "with_fallbacks": int(np.sum(fb > 0)), "fallbacks": int(np.sum(fb))}
     for st, a in zip(status, arr, strict=True):
         kind = FAILURE_STATUSES.get(str(st))

@@ -5,8 +5,10 @@ Study` that is not finished yet, on a local process pool (default) or a Dask clu
 writes each run's record atomically to ``<out>/runs/<scenario>_<controller>_<seed>.json`` as
 soon as it finishes. Rerunning the same study skips the runs whose record exists with the
 same configuration hash, so a killed study loses at most the runs in flight. A run that
-raises is recorded with ``status = "error"`` and the error; a run that diverges or capsizes
-keeps the status the simulation gave it; the study goes on either way.
+raises is recorded with ``status = "error"`` and the error, a run over its time limit
+(``execution.run_timeout``) with ``status = "timed_out"`` (its worker is killed and
+replaced); a run that diverges or capsizes keeps the status the simulation gave it; the study
+goes on either way.
 
 When every run is done the records are gathered, in task order (so the outputs do not
 depend on the executor or on completion order), into a :class:`StudyResult`: the NetCDF
@@ -15,7 +17,8 @@ intervals, paired differences between controllers, a Markdown + CSV summary and 
 
 A run record holds the labels, seed, status, error, the run's metrics and its kept
 trajectories resampled on the study's time grid (``k * time_step``, ``k = 0, 1, ...`` up
-to the duration; NaN after an early end).
+to the duration; NaN after an early end). Every JSON file of a study is strict JSON:
+non-finite numbers are written as ``null`` (:func:`json_ready`) and read back as NaN.
 """
 
 from __future__ import annotations
@@ -38,14 +41,37 @@ from sailnav.io import atomic_path, atomic_write_text, package_versions
 from sailnav.study.spec import RunTask, Study
 
 __all__ = [
+    "PROBLEM_STATUSES",
+    "StudyOutputError",
     "StudyResult",
+    "StudyTimeLimit",
+    "dumps_json",
     "execute_run",
     "gather",
+    "json_ready",
     "load_records",
+    "prepare_output",
     "record_path",
     "resample",
     "run_study",
 ]
+
+PROBLEM_STATUSES = ("error", "timed_out")
+"""Record statuses of runs that did not execute to their end (they raised, timed out or
+their worker died); a study with any of them exits 1."""
+
+
+class StudyOutputError(OSError):
+    """The study's output folder cannot be created or written (the message names it)."""
+
+
+class StudyTimeLimit(Exception):  # noqa: N818 - a condition, not a failure
+    """The study's whole time limit passed; the finished runs are kept."""
+
+    def __init__(self, message: str, done: int, total: int):
+        super().__init__(message)
+        self.done = done
+        self.total = total
 
 _RUN_LOCK = threading.Lock()
 _UNWRAP = {"psi", "aw_angle", "wind_direction_to", "wind_direction_measured", "ref_psi"}
@@ -87,13 +113,33 @@ def resample(t: np.ndarray, values: np.ndarray, grid: np.ndarray, angle: bool = 
     return out
 
 
+def json_ready(obj: Any) -> Any:
+    """``obj`` with non-finite floats as ``None`` and numpy values as Python ones.
+
+    Mappings, lists and tuples are converted recursively; paths become strings.
+    """
+    if isinstance(obj, dict):
+        return {str(k): json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_ready(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_ready(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def dumps_json(obj: Any, **kw: Any) -> str:
+    """Strict JSON of ``obj`` (:func:`json_ready`: NaN and infinities become ``null``)."""
+    return json.dumps(json_ready(obj), allow_nan=False, default=str, **kw)
+
+
 def _json_safe(d: dict[str, Any]) -> dict[str, Any]:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, np.generic):
-            v = v.item()
-        out[k] = v
-    return out
+    return json_ready(dict(d))
 
 
 def _base_record(task: RunTask) -> dict[str, Any]:
@@ -102,9 +148,10 @@ def _base_record(task: RunTask) -> dict[str, Any]:
             "seed": task.seed, "config_hash": task.config_hash}
 
 
-def _error_record(task: RunTask, exc: BaseException, tb: str = "") -> dict[str, Any]:
+def _error_record(task: RunTask, exc: BaseException, tb: str = "",
+                  status: str = "error") -> dict[str, Any]:
     rec = _base_record(task)
-    rec.update(status="error", message="", error=f"{type(exc).__name__}: {exc}",
+    rec.update(status=status, message="", error=f"{type(exc).__name__}: {exc}",
                traceback=tb[-4000:], metrics={}, events={}, trajectory=None)
     return rec
 
@@ -136,8 +183,12 @@ def execute_run(task: RunTask) -> dict[str, Any]:
             kinds: dict[str, int] = {}
             for e in res.events:
                 kinds[e["kind"]] = kinds.get(e["kind"], 0) + 1
+            metrics = dict(res.metrics)
+            n_steps = max(1, len(t) - 1)
+            if "fallbacks" in metrics:
+                metrics["fallback_share"] = float(metrics["fallbacks"]) / n_steps
             rec.update(status=res.status, message=res.message, error="", traceback="",
-                       metrics=_json_safe(res.metrics), events=kinds,
+                       metrics=_json_safe(metrics), events=kinds,
                        trajectory={"time_step": task.time_step, "n": len(grid),
                                    "vars": traj})
             if task.full:
@@ -169,7 +220,7 @@ def _write_record(out: Path, rec: dict[str, Any], dataset: Any = None) -> Path:
         with atomic_path(path.with_suffix(".nc")) as tmp:
             dataset.to_netcdf(tmp)
     # The JSON is the completion marker: written last, atomically.
-    atomic_write_text(path, json.dumps(rec, default=float))
+    atomic_write_text(path, dumps_json(rec))
     return path
 
 
@@ -184,21 +235,85 @@ def load_records(out: str | Path, tasks: Sequence[RunTask]) -> dict[str, dict[st
 
 
 # --------------------------------------------------------------------------- driver
-def _make_executor(workers: int | None, scheduler: str | None, context: str) -> Any:
+def _make_executor(workers: int | None, scheduler: str | None, context: str,
+                   connect_timeout: float = 10.0) -> Any:
     from sailnav.study.executors import DaskPool, LocalPool, SerialPool
 
     if scheduler is not None:
-        return DaskPool(address=scheduler)
+        return DaskPool(address=scheduler, connect_timeout=connect_timeout)
     if workers == 0:
         return SerialPool()
     return LocalPool(workers=workers, context=context)
+
+
+def _task_timeout(task: RunTask) -> float | None:
+    return getattr(task, "timeout", None)
+
+
+def prepare_output(study: Study, out: str | Path, *, fresh: bool = False,
+                   overwrite: bool = False) -> Path:
+    """Check that ``out`` can hold this study, before any run; write ``study.json``.
+
+    Creates ``out/runs``, proves it writable (a probe file), removes temporary files left
+    by a killed writer, and refuses a folder that holds a different study (its
+    ``study.json`` describes other scenarios, controllers, settings or seeds) unless
+    ``fresh`` or ``overwrite``: the records of two studies must not be mixed.
+
+    Raises
+    ------
+    StudyOutputError
+        The folder cannot be created or written (naming it and the OS error).
+    sailnav.errors.ConfigError
+        The folder holds another study (key ``--out``).
+    """
+    from sailnav.errors import ConfigError
+    from sailnav.study.spec import same_study
+
+    out = Path(out)
+    runs = out / "runs"
+    try:
+        runs.mkdir(parents=True, exist_ok=True)
+        probe = runs / f".write-probe-{os.getpid()}.tmp"
+        probe.write_text("ok")
+        probe.unlink()
+    except OSError as exc:
+        raise StudyOutputError(f"output folder {out}: cannot create or write "
+                               f"{runs}: {exc.strerror or exc} ({type(exc).__name__}); "
+                               "choose another --out") from None
+    for stale in runs.glob(".*.tmp"):  # left by a killed writer
+        stale.unlink(missing_ok=True)
+    mine = json.loads(dumps_json(study.resolved()))
+    meta = out / "study.json"
+    if meta.exists() and not (fresh or overwrite):
+        try:
+            theirs = json_ready(json.loads(meta.read_text()))
+        except (OSError, ValueError):
+            theirs = None
+        if not isinstance(theirs, dict) or not same_study(theirs, mine):
+            name = (theirs or {}).get("study", {}).get("name") if isinstance(theirs, dict) \
+                else None
+            raise ConfigError(
+                f"--out {out}: the folder holds another study ({meta} describes "
+                f"{'study ' + repr(name) if name else 'something else'} with other "
+                f"scenarios, controllers, settings or seeds than {study.source}); its "
+                "records would be mixed with this study's. Choose another --out, or pass "
+                "--overwrite (keep the folder, rerun what differs) or --fresh (rerun "
+                "every run)", source=study.source, key="--out")
+    try:
+        atomic_write_text(meta, json.dumps(mine, indent=1))
+    except OSError as exc:
+        raise StudyOutputError(f"output folder {out}: cannot write {meta}: "
+                               f"{exc.strerror or exc}") from None
+    return out
 
 
 def run_study(study: Study, out: str | Path, *, executor: Any = None,
               workers: int | None = None, scheduler: str | None = None,
               context: str = "spawn", n_seeds: int | None = None, progress: bool = True,
               retry_failed: bool = False, fresh: bool = False, write: bool = True,
-              figures: bool | None = None) -> StudyResult:
+              figures: bool | None = None, overwrite: bool = False,
+              time_limit: float | None = None, connect_timeout: float = 10.0
+              ) -> StudyResult:
     """Run a study (skipping finished runs), then gather and write its outputs.
 
     Parameters
@@ -218,30 +333,46 @@ def run_study(study: Study, out: str | Path, *, executor: Any = None,
     progress
         Show a progress bar (runs done, failures, ETA) on stderr.
     retry_failed
-        Rerun finished runs whose status is ``"error"`` (e.g. a worker that was killed).
+        Rerun finished runs whose status is ``"error"`` or ``"timed_out"``.
     fresh
         Ignore every existing record (rerun all).
     write, figures
         Write the gathered outputs; draw the figures (default: the study's
         ``output.figures``).
+    overwrite
+        Use ``out`` even if it holds a different study (see :func:`prepare_output`).
+    time_limit
+        Seconds for the whole call: when they pass nothing more is submitted, the runs in
+        flight are stopped (not recorded) and :class:`StudyTimeLimit` is raised; finished
+        runs are kept, so the same call resumes.
+    connect_timeout
+        Seconds to wait for the Dask scheduler.
 
     Returns
     -------
     StudyResult
         The gathered results of every run of the (possibly truncated) study.
+
+    Raises
+    ------
+    StudyOutputError
+        ``out`` cannot be written (checked before any run; or a write failed later, the
+        records already written being kept).
+    sailnav.errors.ConfigError
+        ``out`` holds another study.
+    StudyTimeLimit
+        ``time_limit`` passed.
     """
-    out = Path(out)
-    (out / "runs").mkdir(parents=True, exist_ok=True)
-    for stale in (out / "runs").glob(".*.tmp"):  # left by a killed writer
-        stale.unlink(missing_ok=True)
-    atomic_write_text(out / "study.json", json.dumps(study.resolved(), indent=1,
-                                                     default=float))
+    from sailnav.study.executors import RunTimedOut, TimeLimitReached
+
+    deadline = None if time_limit is None else time.monotonic() + float(time_limit)
+    out = prepare_output(study, out, fresh=fresh, overwrite=overwrite)
     tasks = study.tasks(n_seeds)
     done = {} if fresh else load_records(out, tasks)
     if retry_failed:
-        done = {k: r for k, r in done.items() if r.get("status") != "error"}
+        done = {k: r for k, r in done.items() if r.get("status") not in PROBLEM_STATUSES}
     todo = [t for t in tasks if t.run_id not in done]
-    failures = {"capsized", "nonfinite", "left_domain", "error"}
+    failures = {"capsized", "nonfinite", "left_domain", *PROBLEM_STATUSES}
     n_failed = sum(r.get("status") in failures for r in done.values())
     bar = None
     if progress:
@@ -251,33 +382,53 @@ def run_study(study: Study, out: str | Path, *, executor: Any = None,
                    desc=study.name, dynamic_ncols=True, smoothing=0.1)
         bar.set_postfix(failed=n_failed)
     own = executor is None and bool(todo)
-    if own:
-        executor = _make_executor(workers, scheduler, context)
     try:
+        if own:
+            executor = _make_executor(workers, scheduler, context, connect_timeout)
         if todo:
-            for task, res, err in executor.map_unordered(execute_run, todo):
+            for task, res, err in executor.map_unordered(execute_run, todo,
+                                                         timeout=_task_timeout,
+                                                         deadline=deadline):
                 if err is not None:
                     tb = "".join(traceback.format_exception(err))
-                    rec, ds = _error_record(task, err, tb), None
+                    status = "timed_out" if isinstance(err, RunTimedOut) else "error"
+                    rec, ds = _error_record(task, err, tb, status), None
                     rec.update(elapsed=float("nan"), worker="")
                 else:
                     rec, ds = res["record"], res.get("dataset")
-                _write_record(out, rec, ds)
+                try:
+                    _write_record(out, rec, ds)
+                except OSError as exc:
+                    raise StudyOutputError(
+                        f"cannot write the record of run {task.run_id} to "
+                        f"{record_path(out, task.run_id)}: {exc.strerror or exc}; the "
+                        f"{len(done)} records already in {out / 'runs'} are kept") from None
                 done[task.run_id] = rec
                 n_failed += rec["status"] in failures
                 if bar is not None:
                     bar.update(1)
                     bar.set_postfix(failed=n_failed)
+    except TimeLimitReached:
+        n_done = sum(t.run_id in done for t in tasks)
+        raise StudyTimeLimit(f"the study's time limit of {time_limit:g} s was reached with "
+                             f"{n_done} of {len(tasks)} runs finished (kept in "
+                             f"{out / 'runs'})", n_done, len(tasks)) from None
     finally:
         if bar is not None:
             bar.close()
-        if own:
+        if own and executor is not None:
             executor.close()
     result = gather(study, [done[t.run_id] for t in tasks])
     if write:
-        result.write(out)
-        if study.spec.output.figures if figures is None else figures:
-            result.plot(out / "figures")
+        try:
+            result.write(out)
+            if study.spec.output.figures if figures is None else figures:
+                result.plot(out / "figures")
+        except OSError as exc:
+            raise StudyOutputError(
+                f"cannot write the study outputs to {out}: {exc.strerror or exc}; the "
+                f"{len(tasks)} run records in {out / 'runs'} are kept: rerun the same "
+                "command to gather them") from None
     return result
 
 
@@ -303,14 +454,16 @@ def gather(study: Study, records: Sequence[dict[str, Any]]) -> StudyResult:
     metric_names: list[str] = []
     for r in records:
         for k, v in (r.get("metrics") or {}).items():
-            if k not in metric_names and isinstance(v, int | float) and not isinstance(v, bool):
+            numeric = v is None or (isinstance(v, int | float) and not isinstance(v, bool))
+            if k not in metric_names and numeric:
                 metric_names.append(k)
     clash = set(metric_names) & set(keep)
     if clash:  # pragma: no cover - guarded by KEEPABLE
         raise ValueError(f"metric and trajectory names clash: {sorted(clash)}")
     for k in metric_names:
         vals = [(r.get("metrics") or {}).get(k, np.nan) for r in records]
-        data[k] = ("run", np.array([np.nan if v is None else v for v in vals], dtype=float))
+        data[k] = ("run", np.array([np.nan if not isinstance(v, int | float) else v
+                                    for v in vals], dtype=float))
     for k in ("status", "error", "message"):
         data[k] = ("run", np.array([str(r.get(k, "")) for r in records], dtype=object))
     coords = {
@@ -324,7 +477,7 @@ def gather(study: Study, records: Sequence[dict[str, Any]]) -> StudyResult:
     }
     ds = xr.Dataset(data, coords=coords)
     ds["time"].attrs["units"] = "s"
-    ds.attrs.update(study=json.dumps(study.resolved(), default=float),
+    ds.attrs.update(study=dumps_json(study.resolved()),
                     metrics=json.dumps(metric_names), trajectories=json.dumps(keep),
                     versions=json.dumps(package_versions()))
     return StudyResult(ds)
@@ -393,7 +546,7 @@ class StudyResult:
         if name not in sub:
             return np.full(sub.sizes["run"], np.nan)
         vals = sub[name].values.astype(float).copy()
-        vals[sub.status.values == "error"] = np.nan
+        vals[np.isin(sub.status.values, PROBLEM_STATUSES)] = np.nan
         return vals
 
     def runs_table(self) -> Any:
@@ -426,7 +579,7 @@ class StudyResult:
         return pd.DataFrame(rows)
 
     def counts_table(self) -> Any:
-        """Per cell: runs, success, capsized, diverged, error, runs with fallbacks (DataFrame)."""
+        """Per cell: runs, success, capsized, diverged, error, timed out, fallbacks (DataFrame)."""
         import pandas as pd
 
         from sailnav.study.stats import cell_counts
@@ -487,12 +640,12 @@ class StudyResult:
                   "runs that arrived.", ""]
         for s in self.scenarios:
             lines += [f"## {s}", "", "| controller | runs | success | capsized | diverged | "
-                      "errors | runs with fallbacks | fallbacks |", "|---|---|---|---|---|---|"
-                      "---|---|"]
+                      "errors | timed out | runs with fallbacks | fallbacks |",
+                      "|---|---|---|---|---|---|---|---|---|"]
             for _, r in counts[counts.scenario == s].iterrows():
                 lines.append(f"| {r.controller} | {r.runs} | {r.success} | {r.capsized} | "
-                             f"{r.diverged} | {r.error} | {r.with_fallbacks} | "
-                             f"{r.fallbacks} |")
+                             f"{r.diverged} | {r.error} | {r.timed_out} | "
+                             f"{r.with_fallbacks} | {r.fallbacks} |")
             lines += ["", "Mean [" + f"{conf} % CI]; median [CI]; p90", "",
                       "| metric | " + " | ".join(self.controllers) + " |",
                       "|---" * (len(self.controllers) + 1) + "|"]

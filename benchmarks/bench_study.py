@@ -54,7 +54,7 @@ def _measure(label: str, study, out: Path, n_seeds: int, workers: int, **kw) -> 
     per_core = rate * 60.0 / workers
     el = res.runs_table()
     recs = [json.loads(p.read_text()) for p in (out / "runs").glob("*.json")]
-    busy = sum(r["elapsed"] for r in recs) / (workers * wall)
+    busy = sum(r.get("elapsed") or 0.0 for r in recs) / (workers * wall)  # null: errors
     print(f"[{label}] {n} runs in {wall:.1f} s wall (first run done after {first:.1f} s; "
           f"steady {rate * 60:.1f} runs/min = {per_core:.1f} runs/min/core on {workers} "
           f"workers); workers busy {100 * busy:.1f} % of the wall time")

@@ -90,12 +90,15 @@ def _gone(p: psutil.Process) -> bool:
         return True
 
 
-@pytest.mark.parametrize(("context", "sig"), [("spawn", signal.SIGKILL),
-                                              ("forkserver", signal.SIGKILL),
-                                              ("spawn", signal.SIGTERM)])
-def test_workers_exit_when_the_driver_dies(tmp_path, context, sig):
+@pytest.mark.parametrize(("context", "sig", "pdeathsig"), [
+    ("spawn", signal.SIGKILL, True), ("forkserver", signal.SIGKILL, True),
+    ("spawn", signal.SIGKILL, False),  # the portable watchdog thread alone
+    ("spawn", signal.SIGTERM, True)])
+def test_workers_exit_when_the_driver_dies(tmp_path, context, sig, pdeathsig):
     script = _file(tmp_path, DRIVER, "driver.py")
     env = {**os.environ, "PYTHONPATH": str(SRC)}
+    if not pdeathsig:
+        env["SAILNAV_WORKER_PDEATHSIG"] = "0"
     proc = subprocess.Popen([sys.executable, str(script), context], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
     driver = psutil.Process(proc.pid)
@@ -114,7 +117,8 @@ def test_workers_exit_when_the_driver_dies(tmp_path, context, sig):
         while time.monotonic() - t_kill < 10 and not all(_gone(w) for w in workers):
             time.sleep(0.05)
         elapsed = time.monotonic() - t_kill
-        print(f"{context} {sig.name}: every worker gone {elapsed:.2f} s after the signal")
+        print(f"{context} {sig.name} (PDEATHSIG {pdeathsig}): every worker gone "
+              f"{elapsed:.2f} s after the signal")
         assert all(_gone(w) for w in workers)
         assert elapsed <= 5.0
     finally:
@@ -161,6 +165,26 @@ def test_pool_time_limit_stops_the_study():
         for o in gen:
             got.append(o)
     assert [t for t, _, _ in got] == [0.0]
+
+
+def test_dask_pool_times_out_a_hanging_run():
+    from distributed import LocalCluster
+
+    from sailnav.study.executors import DaskPool
+
+    with LocalCluster(processes=True, n_workers=1, threads_per_worker=1,
+                      dashboard_address=None) as cluster:
+        pool = DaskPool(address=cluster.scheduler_address)
+        try:
+            t0 = time.monotonic()
+            out = list(pool.map_unordered(time.sleep, [0.0, 3600.0, 0.0], timeout=2.0))
+            elapsed = time.monotonic() - t0
+        finally:
+            pool.close()
+    errs = {t: e for t, _, e in out if e is not None}
+    assert len(out) == 3 and list(errs) == [3600.0]
+    assert isinstance(errs[3600.0], RunTimedOut)
+    assert elapsed < 60  # the restarted worker ran the last task
 
 
 def _hang_first(real):  # noqa: ANN001, ANN202
@@ -374,6 +398,14 @@ def test_unwritable_out_is_reported_before_running(tmp_path, monkeypatch, capsys
     assert str(blocker / "o") in err and "Traceback" not in err
 
 
+@pytest.mark.parametrize("out", ["", "a\0b"])
+def test_empty_or_nul_out_is_an_output_error(tmp_path, monkeypatch, out):
+    monkeypatch.chdir(tmp_path)
+    assert study_main([str(_file(tmp_path)), "--out", out, "--workers", "0",
+                       "--no-progress"]) == ExitCode.OUTPUT
+    assert not (tmp_path / "runs").exists()
+
+
 def test_another_study_in_the_same_out_is_refused(tmp_path, capsys):
     out = tmp_path / "o"
     st = load_study(_file(tmp_path))
@@ -402,3 +434,17 @@ def test_run_study_api_refuses_another_study(tmp_path):
     other = build_study(spec)
     with pytest.raises(ConfigError, match="overwrite"):
         run_study(other, out, executor=SerialPool(), progress=False)
+
+
+def test_directory_or_binary_study_and_scenario_files_are_bad_input(tmp_path, capsys):
+    binary = tmp_path / "bin.toml"
+    binary.write_bytes(bytes(range(256)) * 4)
+    folder = tmp_path / "dir.toml"
+    folder.mkdir()
+    for bad in (binary, folder):
+        assert study_main([str(bad), "--out", str(tmp_path / "o")]) == ExitCode.BAD_INPUT
+        assert str(bad) in capsys.readouterr().err
+        scen = _file(tmp_path, STUDY.replace(str(DATA / "tiny_scenario.toml"), str(bad)))
+        assert study_main([str(scen), "--out", str(tmp_path / "o")]) == ExitCode.BAD_INPUT
+        err = capsys.readouterr().err
+        assert str(bad) in err and "scenarios.0" in err

@@ -178,7 +178,10 @@ def _main(args: argparse.Namespace) -> int:
     if scheduler and args.workers is not None:
         print("note: --workers is ignored with --scheduler (the cluster decides)",
               file=sys.stderr)
-    out = Path(args.out) if args.out else Path("out") / "studies" / study.name
+    if args.out is not None and not args.out.strip():
+        print("error: --out is empty; name an output folder", file=sys.stderr)
+        return ExitCode.OUTPUT
+    out = Path(args.out) if args.out is not None else Path("out") / "studies" / study.name
     try:
         prepare_output(study, out, fresh=args.fresh, overwrite=args.overwrite)
     except ConfigError as exc:

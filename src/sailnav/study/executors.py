@@ -4,11 +4,17 @@ Both executors have the same small interface, :meth:`map_unordered`, yielding
 ``(task, result, error)`` as runs finish (in completion order); the study orders and
 writes the results, so what ends up on disk does not depend on the executor.
 
+Both take a per-task time limit (a task over it yields :class:`RunTimedOut`: the local
+pool kills and replaces its worker, Dask cancels it and restarts its worker, the serial pool
+uses ``SIGALRM``) and a deadline for the whole map (:class:`TimeLimitReached`). Local
+workers exit on their own when the driver is killed (``PR_SET_PDEATHSIG`` on Linux and a
+watchdog thread everywhere).
+
 CasADi solvers are not thread-safe, so a worker is a *process* running one run at a time:
-the local pool uses ``ProcessPoolExecutor`` with the ``spawn`` (default) or ``forkserver``
-start method; on Dask, run workers with one thread each (``--nthreads 1``); a worker with
-more threads still runs one run at a time per process (the run function holds a process
-lock), the extra threads stay idle. The per-process caches of :mod:`sailnav.study.cache`
+the local pool starts its own processes (one pipe each) with the ``spawn`` (default) or
+``forkserver`` start method; on Dask, run workers with one thread each (``--nthreads 1``);
+a worker with more threads still runs one run at a time per process (the run function holds
+a process lock), the extra threads stay idle. The per-process caches of :mod:`sailnav.study.cache`
 make each worker build its model, plan and solvers once.
 """
 
@@ -151,6 +157,7 @@ def _limit(timeout: Timeout, task: Any) -> float | None:
 
 # --------------------------------------------------------------------------- worker side
 PR_SET_PDEATHSIG = 1
+PDEATHSIG_ENV = "SAILNAV_WORKER_PDEATHSIG"
 WATCH_PERIOD = 1.0
 """Seconds between two checks of a worker's watchdog thread that its driver is alive."""
 
@@ -171,8 +178,11 @@ def _pid_alive(pid: int) -> bool:
 
 
 def _set_parent_death_signal() -> bool:
-    """Ask Linux to SIGKILL this process when its parent exits (``prctl``)."""
-    if not sys.platform.startswith("linux"):
+    """Ask Linux to SIGKILL this process when its parent exits (``prctl``).
+
+    ``SAILNAV_WORKER_PDEATHSIG=0`` in the environment leaves it to the watchdog thread.
+    """
+    if not sys.platform.startswith("linux") or os.environ.get(PDEATHSIG_ENV) == "0":
         return False
     try:
         import ctypes

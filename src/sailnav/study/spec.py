@@ -428,10 +428,16 @@ def build_study(spec: StudySpec, source: str = "<memory>",
         e = ScenarioEntry(path=entry) if isinstance(entry, str) else entry
         path = Path(e.path)
         path = path if path.is_absolute() else base / path
-        if not path.exists():
-            raise ConfigError(f"{source}: key 'scenarios.{i}': scenario file {path} not found",
+        if not path.is_file():
+            what = "is not a file" if path.exists() else "not found"
+            raise ConfigError(f"{source}: key 'scenarios.{i}': scenario file {path} {what}",
                               source=source, key=f"scenarios.{i}")
-        sc = load_scenario(path)
+        try:
+            sc = load_scenario(path)
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"{source}: key 'scenarios.{i}': scenario file {path} cannot be "
+                              f"read as TOML text: {exc}", source=source,
+                              key=f"scenarios.{i}") from None
         sc = _apply(sc, spec.overrides, f"{source}: key 'overrides'")
         sc = _apply(sc, e.overrides, f"{source}: key 'scenarios.{i}.overrides'")
         name = e.name or sc.name
@@ -525,7 +531,13 @@ def load_study(path: str | Path) -> Study:
         Naming the file, the key and the allowed values (or the scenario file at fault).
     """
     path = Path(path)
-    data = load_toml(path)
+    if path.exists() and not path.is_file():
+        raise ConfigError(f"{path}: not a file (a study file is a TOML file)", source=str(path))
+    try:
+        data = load_toml(path)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot be read as TOML text: {exc}",
+                          source=str(path)) from None
     if not isinstance(data, dict):  # pragma: no cover - tomllib always gives a table
         raise ConfigError(f"{path}: not a TOML table", source=str(path))
     spec = validate_study_mapping(data, str(path))

@@ -269,6 +269,8 @@ def prepare_output(study: Study, out: str | Path, *, fresh: bool = False,
     from sailnav.errors import ConfigError
     from sailnav.study.spec import same_study
 
+    if not str(out).strip():
+        raise StudyOutputError("the output folder is empty ('--out \"\"'); name a folder")
     out = Path(out)
     runs = out / "runs"
     try:
@@ -276,10 +278,11 @@ def prepare_output(study: Study, out: str | Path, *, fresh: bool = False,
         probe = runs / f".write-probe-{os.getpid()}.tmp"
         probe.write_text("ok")
         probe.unlink()
-    except OSError as exc:
-        raise StudyOutputError(f"output folder {out}: cannot create or write "
-                               f"{runs}: {exc.strerror or exc} ({type(exc).__name__}); "
-                               "choose another --out") from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL byte in the path
+        reason = getattr(exc, "strerror", None) or exc
+        raise StudyOutputError(f"output folder {out!s}: cannot create or write "
+                               f"{runs!s}: {reason} ({type(exc).__name__}); choose another "
+                               "--out") from None
     for stale in runs.glob(".*.tmp"):  # left by a killed writer
         stale.unlink(missing_ok=True)
     mine = json.loads(dumps_json(study.resolved()))

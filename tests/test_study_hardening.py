@@ -3,6 +3,7 @@ outputs, exit codes and strict JSON."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -448,3 +449,86 @@ def test_directory_or_binary_study_and_scenario_files_are_bad_input(tmp_path, ca
         assert study_main([str(scen), "--out", str(tmp_path / "o")]) == ExitCode.BAD_INPUT
         err = capsys.readouterr().err
         assert str(bad) in err and "scenarios.0" in err
+
+
+def test_local_pool_study_records_timed_out_runs(tmp_path):
+    st = load_study(_file(tmp_path, STUDY + "[execution]\nrun_timeout = 0.001\n"))
+    res = run_study(st, tmp_path / "o", executor=LocalPool(workers=1), progress=False)
+    assert list(res.ensemble.status.values) == ["timed_out", "timed_out"]
+    assert res.counts_table().timed_out.sum() == 2
+    assert "0.001 s" in str(res.ensemble.error.values[0])
+
+
+SIGTERM_STUDY = """
+name = "termme"
+seed = 5
+n_seeds = 24
+scenarios = [{{ path = "{scenario}", overrides = {{ duration = 40.0 }} }}]
+[[controllers]]
+kind = "los"
+[output]
+figures = false
+"""
+
+
+def test_sigterm_of_the_cli_stops_its_workers_and_exits_130(tmp_path):
+    study_file = _file(tmp_path, SIGTERM_STUDY.format(scenario=DATA / "tiny_scenario.toml"))
+    runs = tmp_path / "out" / "runs"
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    proc = subprocess.Popen([sys.executable, "-m", "sailnav.study.cli", str(study_file),
+                             "--workers", "2", "--out", str(tmp_path / "out"),
+                             "--no-progress"], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    driver = psutil.Process(proc.pid)
+    workers: list[psutil.Process] = []
+    try:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 90 and proc.poll() is None:
+            workers = _workers_of(driver) or workers
+            if runs.exists() and len(list(runs.glob("*.json"))) >= 1:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None and workers
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=30) == ExitCode.INTERRUPTED
+        assert b"interrupted" in proc.stderr.read()
+        t_end = time.monotonic()
+        while time.monotonic() - t_end < 5 and not all(_gone(w) for w in workers):
+            time.sleep(0.05)
+        assert all(_gone(w) for w in workers)
+    finally:
+        for w in workers:
+            if not _gone(w):
+                w.kill()
+        if proc.poll() is None:
+            proc.kill()
+        proc.stderr.close()
+
+
+@pytest.mark.parametrize("reply", [b"", b"\xff" * 64])  # silent, or not Dask
+def test_a_peer_that_is_not_a_scheduler_is_unreachable(tmp_path, capsys, reply):
+    import socket
+    import threading
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen()
+    port = srv.getsockname()[1]
+
+    def serve() -> None:
+        with contextlib.suppress(OSError):
+            while True:
+                conn, _ = srv.accept()
+                conn.sendall(reply)
+
+    threading.Thread(target=serve, daemon=True).start()
+    try:
+        t0 = time.monotonic()
+        code = study_main([str(_file(tmp_path)), "--scheduler", f"tcp://127.0.0.1:{port}",
+                           "--connect-timeout", "2", "--out", str(tmp_path / "o")])
+        assert time.monotonic() - t0 < 20
+    finally:
+        srv.close()
+    assert code == ExitCode.ABNORMAL
+    err = capsys.readouterr().err
+    assert f"tcp://127.0.0.1:{port}" in err and "handshake" in err

@@ -670,10 +670,27 @@ def _connect(address: str, timeout: float) -> Any:
                 f"({exc.strerror or exc}) within {timeout:g} s; is the scheduler running "
                 "('dask scheduler') and the address right?") from None
     tried.append(f"a Dask handshake (timeout {timeout:g} s)")
+    # A peer that accepts and stays silent stalls the handshake beyond Client's own
+    # timeout: build the client in a thread and stop waiting for it.
+    box: dict[str, Any] = {}
+
+    def build() -> None:
+        try:
+            box["client"] = Client(address, timeout=timeout)
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller
+            box["error"] = exc
+
+    th = threading.Thread(target=build, daemon=True, name="sailnav-dask-connect")
+    th.start()
+    th.join(timeout + 1.0)
     try:
-        return Client(address, timeout=timeout)
-    except (OSError, TimeoutError, ValueError) as exc:
+        if th.is_alive():
+            raise TimeoutError(f"no answer to the handshake within {timeout + 1.0:g} s")
+        if "error" in box:
+            raise box["error"]
+        return box["client"]
+    except Exception as exc:  # noqa: BLE001 - also garbage from a peer that is not Dask
         raise SchedulerUnreachable(
             f"cannot reach the Dask scheduler at {address}: tried "
-            + " then ".join(tried) + f"; the last failed: {type(exc).__name__}: {exc}"
-        ) from None
+            + " then ".join(tried) + f"; the last failed: {type(exc).__name__}: "
+            f"{str(exc)[:300]} (is a Dask scheduler listening there?)") from None

@@ -532,3 +532,90 @@ def test_a_peer_that_is_not_a_scheduler_is_unreachable(tmp_path, capsys, reply):
     assert code == ExitCode.ABNORMAL
     err = capsys.readouterr().err
     assert f"tcp://127.0.0.1:{port}" in err and "handshake" in err
+
+
+# ------------------------------------------------------------------ fuzzing the study loader
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as hs  # noqa: E402
+
+_BASE = {"name": "fz", "seed": 1, "n_seeds": 2,
+         "scenarios": [{"path": str(DATA / "tiny_scenario.toml"),
+                        "overrides": {"duration": 2.0}}],
+         "controllers": [{"kind": "los", "los": {"corridor": 8.0}}],
+         "pairs": None,
+         "output": {"keep": ["x"], "time_step": 0.2, "figures": False},
+         "statistics": {"bootstrap": 100, "confidence": 0.9, "seed": 0},
+         "execution": {"run_timeout": 60.0}}
+_PATHS = [("name",), ("seed",), ("n_seeds",), ("scenarios",), ("scenarios", 0),
+          ("scenarios", 0, "path"), ("scenarios", 0, "name"), ("scenarios", 0, "overrides"),
+          ("scenarios", 0, "overrides", "duration"), ("controllers",), ("controllers", 0),
+          ("controllers", 0, "kind"), ("controllers", 0, "label"),
+          ("controllers", 0, "los", "corridor"), ("controllers", 0, "nmpc"), ("pairs",),
+          ("output", "keep"), ("output", "time_step"), ("output", "figures"),
+          ("statistics", "bootstrap"), ("statistics", "confidence"), ("statistics", "seed"),
+          ("execution", "run_timeout"), ("execution", "extra"), ("extra",)]
+_VALUES = hs.one_of(
+    hs.integers(min_value=-2**70, max_value=2**70), hs.booleans(),
+    hs.floats(allow_nan=True, allow_infinity=True), hs.text(max_size=80),
+    hs.sampled_from(["", "../x", "/", "é" * 70, "\x00", "los", "x", str(DATA)]),
+    hs.lists(hs.one_of(hs.integers(), hs.text(max_size=5)), max_size=3),
+    hs.dictionaries(hs.text(max_size=8), hs.integers(), max_size=2),
+    hs.just([["los", "los"]]), hs.just([]), hs.just({}))
+
+
+def _mutate(data: dict, path: tuple, value: object) -> None:
+    cur = data
+    for p in path[:-1]:
+        nxt = cur[p] if (isinstance(cur, list) or p in cur) else None
+        if not isinstance(nxt, dict | list):
+            nxt = cur[p] = {}
+        cur = nxt
+    if isinstance(cur, list) and path[-1] >= len(cur):
+        cur.append(value)
+    else:
+        cur[path[-1]] = value
+
+
+def _check_mapping(changes: list) -> None:
+    data = json.loads(json.dumps(_BASE))
+    for path, value in changes:
+        with contextlib.suppress(TypeError, KeyError, IndexError):
+            _mutate(data, path, value)
+    try:
+        st = build_study(validate_study_mapping(data, "<fuzz>"), "<fuzz>")
+    except ConfigError as exc:
+        assert "<fuzz>" in str(exc)  # names the study file (and the key)
+        return
+    assert st.tasks()  # a study that loads can list its runs
+
+
+_CHANGES = hs.lists(hs.tuples(hs.sampled_from(_PATHS), _VALUES), min_size=1, max_size=3)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_CHANGES)
+def test_fuzzed_study_mappings_load_or_raise_config_error(changes):
+    _check_mapping(changes)
+
+
+@pytest.mark.slow
+@settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_CHANGES)
+def test_fuzzed_study_mappings_many(changes):
+    _check_mapping(changes)
+
+
+@settings(max_examples=60, deadline=None)
+@given(hs.binary(max_size=300), hs.integers(min_value=0, max_value=400))
+def test_fuzzed_study_files_load_or_raise_config_error(blob, cut):
+    text = STUDY.encode()
+    p = Path(os.environ.get("TMPDIR", "/tmp")) / f"sailnav-fuzz-{os.getpid()}.toml"
+    try:
+        for content in (blob, text[:cut], text[:cut] + blob):
+            p.write_bytes(content)
+            try:
+                load_study(p)
+            except ConfigError as exc:
+                assert str(p) in str(exc)
+    finally:
+        p.unlink(missing_ok=True)

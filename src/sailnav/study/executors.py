@@ -242,7 +242,6 @@ def _worker_main(conn: Any, fn: Callable[[Any], Any], driver_pid: int) -> None:
         except Exception as exc:  # noqa: BLE001 - an unpicklable result or exception
             conn.send((idx, False, (RuntimeError(f"the task's outcome could not be sent "
                                                  f"back: {exc!r}"), "")))
-    os._exit(0)
 
 
 class SerialPool:

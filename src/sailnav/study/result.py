@@ -306,6 +306,7 @@ class RunResult:
             "n_gybes": sum(e["kind"] == "gybe" for e in self.events),
             "time_low_controllability": float(np.sum(dt[low])),
             "fallbacks": int(np.nansum(ds.fallback.values)),
+            "fallback_share": float(np.nansum(ds.fallback.values)) / max(len(dt), 1),
             "success_rate": float(np.nanmean(ds.solve_success.values[:-1])) if len(dt) else 1.0,
             "max_slack": float(np.nanmax(ds.max_slack.values)) if len(dt) else 0.0,
             **_timing("solve_ms", st, with_min=True),

@@ -18,7 +18,7 @@ intervals, paired differences between controllers, a Markdown + CSV summary and 
 A run record holds the labels, seed, status, error, the run's metrics and its kept
 trajectories resampled on the study's time grid (``k * time_step``, ``k = 0, 1, ...`` up
 to the duration; NaN after an early end). Every JSON file of a study is strict JSON:
-non-finite numbers are written as ``null`` (:func:`json_ready`) and read back as NaN.
+non-finite numbers are written as ``null`` (:func:`sailnav.io.jsonable`) and read back as NaN.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from sailnav.io import atomic_path, atomic_write_text, package_versions
+from sailnav.io import atomic_path, atomic_write_text, dumps_json, jsonable, package_versions
 from sailnav.study.spec import RunTask, Study
 
 __all__ = [
@@ -45,10 +45,8 @@ __all__ = [
     "StudyOutputError",
     "StudyResult",
     "StudyTimeLimit",
-    "dumps_json",
     "execute_run",
     "gather",
-    "json_ready",
     "load_records",
     "prepare_output",
     "record_path",
@@ -113,35 +111,6 @@ def resample(t: np.ndarray, values: np.ndarray, grid: np.ndarray, angle: bool = 
     return out
 
 
-def json_ready(obj: Any) -> Any:
-    """``obj`` with non-finite floats as ``None`` and numpy values as Python ones.
-
-    Mappings, lists and tuples are converted recursively; paths become strings.
-    """
-    if isinstance(obj, dict):
-        return {str(k): json_ready(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [json_ready(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return json_ready(obj.tolist())
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
-def dumps_json(obj: Any, **kw: Any) -> str:
-    """Strict JSON of ``obj`` (:func:`json_ready`: NaN and infinities become ``null``)."""
-    return json.dumps(json_ready(obj), allow_nan=False, default=str, **kw)
-
-
-def _json_safe(d: dict[str, Any]) -> dict[str, Any]:
-    return json_ready(dict(d))
-
-
 def _base_record(task: RunTask) -> dict[str, Any]:
     return {"run_id": task.run_id, "scenario": task.scenario_name,
             "controller": task.controller, "kind": task.kind, "seed_index": task.seed_index,
@@ -183,12 +152,8 @@ def execute_run(task: RunTask) -> dict[str, Any]:
             kinds: dict[str, int] = {}
             for e in res.events:
                 kinds[e["kind"]] = kinds.get(e["kind"], 0) + 1
-            metrics = dict(res.metrics)
-            n_steps = max(1, len(t) - 1)
-            if "fallbacks" in metrics:
-                metrics["fallback_share"] = float(metrics["fallbacks"]) / n_steps
             rec.update(status=res.status, message=res.message, error="", traceback="",
-                       metrics=_json_safe(metrics), events=kinds,
+                       metrics=jsonable(res.metrics), events=kinds,
                        trajectory={"time_step": task.time_step, "n": len(grid),
                                    "vars": traj})
             if task.full:
@@ -289,7 +254,7 @@ def prepare_output(study: Study, out: str | Path, *, fresh: bool = False,
     meta = out / "study.json"
     if meta.exists() and not (fresh or overwrite):
         try:
-            theirs = json_ready(json.loads(meta.read_text()))
+            theirs = jsonable(json.loads(meta.read_text()))
         except (OSError, ValueError):
             theirs = None
         if not isinstance(theirs, dict) or not same_study(theirs, mine):

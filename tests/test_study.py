@@ -79,7 +79,7 @@ def test_shipped_winds_study_validates_and_applies_its_overrides():
 @pytest.mark.parametrize(("extra", "needle"), [
     ("colour = 1\n", "key 'colour': unknown key (check the spelling; allowed keys: name,"),
     ("[output]\nkeep = ['x', 'nope']\n", "key 'output.keep'"),
-    ("pairs = [['los', 'aware']]\n", "pair ('los', 'aware')"),
+    ("pairs = [['los', 'aware']]\n", "pairs: ('los', 'aware')"),
     ("[statistics]\nconfidence = 1.5\n", "key 'statistics.confidence'"),
 ])
 def test_bad_study_files_name_file_and_key(tmp_path, extra, needle):

@@ -8,7 +8,7 @@ from typing import Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
 
-__all__ = ["ConfigError", "OutputError", "format_validation_error", "load_toml",
+__all__ = ["ConfigError", "OutputError", "clean_key", "format_validation_error", "load_toml",
            "validate_mapping"]
 
 M = TypeVar("M", bound=BaseModel)
@@ -66,11 +66,28 @@ def _is_member_label(part: object) -> bool:
     return part in _TYPE_LABELS or any(c in part for c in "[]-'\" ")
 
 
-def _clean_key(loc: tuple) -> str:
-    return ".".join(str(p) for p in loc if not _is_member_label(p)) or "<root>"
+def clean_key(loc: tuple, data: Any = None) -> str:
+    """The dotted key of an error location: the input's own keys, without union labels.
+
+    A part that is a key (or index) of the input at that level is always kept, whatever it
+    looks like; a part absent from the input is dropped when it is a pydantic member label.
+    """
+    parts, cur = [], data
+    for p in loc:
+        if isinstance(cur, dict) and p in cur:
+            parts.append(p)
+            cur = cur[p]
+        elif isinstance(cur, list) and isinstance(p, int) and 0 <= p < len(cur):
+            parts.append(p)
+            cur = cur[p]
+        elif not _is_member_label(p):
+            parts.append(p)
+            cur = None
+    return ".".join(str(p) for p in parts) or "<root>"
 
 
-def format_validation_error(err: ValidationError, source: str) -> ConfigError:
+def format_validation_error(err: ValidationError, source: str,
+                            data: Any = None) -> ConfigError:
     """Turn a pydantic ``ValidationError`` into a :class:`ConfigError` listing every problem.
 
     Each line reads ``<source>: key '<a.b.c>': <what is wrong> (got <value>)``. The
@@ -80,7 +97,7 @@ def format_validation_error(err: ValidationError, source: str) -> ConfigError:
     grouped: dict[str, list[str]] = {}
     got_of: dict[str, str] = {}
     for e in err.errors():
-        key = _clean_key(tuple(e["loc"]))
+        key = clean_key(tuple(e["loc"]), data)
         msg = e["msg"]
         if e["type"] == "extra_forbidden":
             msg = "unknown key (check the spelling; allowed keys are the documented ones)"
@@ -131,7 +148,7 @@ def validate_mapping(model: type[M], data: dict[str, Any], source: str) -> M:
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        raise format_validation_error(exc, source) from None
+        raise format_validation_error(exc, source, data) from None
     except (ArithmeticError, TypeError, RecursionError) as exc:
         # A validator computing with an absurd value (an integer too large for a float, a
         # nesting too deep): still the input's fault, reported as such.

@@ -216,7 +216,7 @@ def make_cli_case(command: str, ch: Any, ws: Workspace, cheap: bool = False) -> 
             argv = ["demo", "--quiet", "--out", _out_arg(ws, ch, notes, bad_only=True)]
         else:
             argv = ["demo", *_mutate_args([("--out", [str(ws.out)])], ch, notes, 1)]
-            argv.append(ch.choice(("--bogus", "--quiet=yes", "extra_positional")))
+            argv.append(ch.choice(("--bogus", "--quiet=yes", "--no-such-flag")))
             notes.append("bad argument")
         return CliCase(command, argv, notes)
     if command == "reproduce":

@@ -239,7 +239,7 @@ class PlannerProblem(_Strict):
         if solver:
             base = data.get("solver")
             data = {**data, "solver": {**(base if isinstance(base, dict) else {}), **solver}}
-        return validate_mapping(cls, data, str(path))
+        return validate_mapping(cls, data, f"{path} [{table}]" if table else str(path))
 
     @classmethod
     def reference(cls, g: int = 4, volatility: float = 0.0, drift: float = 0.0,

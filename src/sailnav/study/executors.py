@@ -605,8 +605,9 @@ class DaskPool:
                     ends.append(deadline)
                 wait = max(0.05, min(ends) - time.monotonic()) if ends else None
                 try:
-                    done, _ = dask_wait(list(running), timeout=wait,
-                                        return_when="FIRST_COMPLETED")
+                    with self.client.as_current():
+                        done, _ = dask_wait(list(running), timeout=wait,
+                                            return_when="FIRST_COMPLETED")
                 except TimeoutError:
                     done = set()
                 now = time.monotonic()
@@ -675,7 +676,7 @@ def _connect(address: str, timeout: float) -> Any:
 
     def build() -> None:
         try:
-            box["client"] = Client(address, timeout=timeout)
+            box["client"] = Client(address, timeout=timeout, set_as_default=False)
         except BaseException as exc:  # noqa: BLE001 - handed to the caller
             box["error"] = exc
 

@@ -55,7 +55,7 @@ from pydantic import (
     model_validator,
 )
 
-from sailnav.errors import ConfigError, format_validation_error, load_toml
+from sailnav.errors import ConfigError, clean_key, format_validation_error, load_toml
 from sailnav.model.yacht import STATE_NAMES
 from sailnav.study.scenario import Scenario, load_scenario
 
@@ -209,13 +209,14 @@ class StudySpec(_Strict):
     def _check(self) -> StudySpec:
         labels = [c.name for c in self.controllers]
         if len(set(labels)) != len(labels):
-            raise ValueError(f"controller labels must be unique, got {labels} (set 'label')")
+            raise ValueError(f"controllers: labels must be unique, got {labels} (set "
+                             "'label')")
         for lab in labels:
             if not _NAME.match(lab):
-                raise ValueError(f"controller label {lab!r}: use {_NAME_RULE}")
+                raise ValueError(f"controllers: label {lab!r}: use {_NAME_RULE}")
         for a, b in self.pairs or []:
             if a not in labels or b not in labels or a == b:
-                raise ValueError(f"pair ({a!r}, {b!r}): both must be distinct controller "
+                raise ValueError(f"pairs: ({a!r}, {b!r}): both must be distinct controller "
                                  f"labels, one of {labels}")
         return self
 
@@ -434,10 +435,9 @@ def build_study(spec: StudySpec, source: str = "<memory>",
                               source=source, key=f"scenarios.{i}")
         try:
             sc = load_scenario(path)
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"{source}: key 'scenarios.{i}': scenario file {path} cannot be "
-                              f"read as TOML text: {exc}", source=source,
-                              key=f"scenarios.{i}") from None
+        except ConfigError as exc:
+            raise ConfigError(f"{source}: key 'scenarios.{i}': scenario file {path}:\n{exc}",
+                              source=source, key=f"scenarios.{i}") from None
         sc = _apply(sc, spec.overrides, f"{source}: key 'overrides'")
         sc = _apply(sc, e.overrides, f"{source}: key 'scenarios.{i}.overrides'")
         name = e.name or sc.name
@@ -510,15 +510,17 @@ def validate_study_mapping(data: dict[str, Any], source: str) -> StudySpec:
     try:
         return StudySpec.model_validate(data)
     except ValidationError as exc:
-        err = format_validation_error(exc, source)
+        err = format_validation_error(exc, source, data)
         lines = str(err).split("\n")
-        for i, e in enumerate(exc.errors()):
-            if e["type"] == "extra_forbidden" and i < len(lines):
-                m = _model_at(StudySpec, tuple(e["loc"]))
-                if m is not None:
-                    lines[i] = lines[i].replace(
-                        "allowed keys are the documented ones",
-                        "allowed keys: " + ", ".join(m.model_fields))
+        for e in exc.errors():
+            if e["type"] != "extra_forbidden":
+                continue
+            m = _model_at(StudySpec, tuple(e["loc"]))
+            tag = f"key '{clean_key(tuple(e['loc']), data)}':"
+            for i, line in enumerate(lines):
+                if m is not None and tag in line:
+                    lines[i] = line.replace("allowed keys are the documented ones",
+                                            "allowed keys: " + ", ".join(m.model_fields))
         raise ConfigError("\n".join(lines), source=source, key=err.key) from None
 
 

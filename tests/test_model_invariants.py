@@ -93,3 +93,13 @@ def test_rk4_agrees_with_adaptive_integrator_on_the_authors_demo(model):
     assert np.max(err[:, :2]) < 1e-3  # positions, m
     assert np.max(err[:, 2:4]) < 1e-5  # angles, rad
     assert np.max(err[:, 4:]) < 1e-4  # rates (m/s, rad/s)
+
+
+@pytest.mark.parametrize("course_deg", [90.0, -60.0, 135.0])
+def test_steady_sailing_state_holds_the_course_over_ground(model, course_deg):
+    from sailnav.model.vpp import steady_sailing_state
+
+    x, u = steady_sailing_state(model, 4.0, np.pi, np.deg2rad(course_deg))
+    xdot = np.asarray(model.f(x, u, [4.0, np.pi], np.zeros(4))).ravel()
+    np.testing.assert_allclose(xdot[4:], 0, atol=1e-7)
+    assert np.rad2deg(np.arctan2(xdot[1], xdot[0])) == pytest.approx(course_deg, abs=1e-8)

@@ -66,3 +66,65 @@ def test_missing_file_and_bad_toml(tmp_path):
     bad.write_text("[rigid_body\nm = 1")
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_boat(bad)
+
+
+def with_model_table(tmp_path, body):
+    text = open(SHIPPED).read()
+    p = tmp_path / "boat.toml"
+    p.write_text(text[:text.index("\n[model]")] + "\n[model]\n" + body + "\n")
+    return p
+
+
+def test_shipped_boat_has_default_model_options():
+    from sailnav.model.options import ModelOptions
+
+    assert load_boat().model_options() == ModelOptions()
+
+
+def test_model_table_sets_the_options_of_every_consumer(tmp_path):
+    from sailnav.model.yacht import YachtModel
+
+    p = with_model_table(tmp_path, 'hull_inflow = "hull"\neps_speed = 0.1\ntables = "bspline"')
+    boat = load_boat(p)
+    model = YachtModel(boat)
+    assert model.options.hull_inflow == "hull"
+    assert model.options.tables == "bspline"
+    assert model.options.smooth is False
+    # the NMPC's variant keeps the file's inflow and widths; tables and smoothing are its own
+    nmpc = model.smooth_variant.options
+    assert (nmpc.hull_inflow, nmpc.eps_speed, nmpc.tables, nmpc.smooth) == \
+        ("hull", 0.1, "bspline", True)
+    p2 = with_model_table(tmp_path, 'tables = "pchip"\nsmooth = false')
+    assert YachtModel(load_boat(p2)).smooth_variant.options.tables == "bspline"
+
+
+@pytest.mark.parametrize(("body", "key", "hint"), [
+    ('hull_inflow = "deck"', "model.hull_inflow", "'keel' or 'hull'"),
+    ('hullinflow = "keel"', "model.hullinflow", "unknown key"),
+    ("eps_angle = 0.0", "model.eps_angle", "greater than 0"),
+    ("eps_rate = 5.0", "model.eps_rate", "less than or equal to 1"),
+    ("eps_speed = nan", "model.eps_speed", "finite"),
+    ('tables = "linear"', "model.tables", "'pchip' or 'bspline'"),
+    ("smooth = 1.5", "model.smooth", "boolean"),
+    ("log_profile = false", "model", "environment.log_profile"),
+])
+def test_bad_model_table_names_the_key(tmp_path, body, key, hint):
+    p = with_model_table(tmp_path, body)
+    with pytest.raises(ConfigError) as exc:
+        load_boat(p)
+    msg = str(exc.value)
+    assert str(p) in msg and f"'{key}'" in msg and hint in msg
+
+
+def test_model_options_spec_layers_over_the_boat_file(tmp_path):
+    from sailnav.errors import validate_mapping
+    from sailnav.model.options import ModelOptionsSpec
+
+    boat = load_boat(with_model_table(tmp_path, 'hull_inflow = "hull"\nmoving_mass = true'))
+    spec = validate_mapping(ModelOptionsSpec, {"moving_mass": False, "log_profile": False},
+                            "scenario.toml [model]")
+    opts = spec.apply(boat.model_options())
+    assert (opts.hull_inflow, opts.moving_mass, opts.log_profile) == ("hull", False, False)
+    assert spec.overrides() == {"moving_mass": False, "log_profile": False}
+    with pytest.raises(ConfigError, match="'hull_inflow'"):
+        validate_mapping(ModelOptionsSpec, {"hull_inflow": 1}, "scenario.toml [model]")

@@ -23,6 +23,7 @@ from pydantic import (
 )
 
 from sailnav.errors import ConfigError, load_toml, validate_mapping
+from sailnav.model.options import ModelOptions, ModelOptionsSpec
 
 __all__ = [
     "DEFAULT_BOAT",
@@ -236,11 +237,28 @@ class BoatParams(_Strict):
     damping: Damping
     righting: Righting
     moving_mass: MovingMass
+    model: ModelOptionsSpec = ModelOptionsSpec()
     source: str = Field(default="<memory>", exclude=True)
 
     def mass_matrix(self) -> np.ndarray:
         """Total (rigid body + added) mass matrix of the 4-DOF model, in (u, v, p, r)."""
         return _mass_matrix(self.rigid_body, self.added_mass)
+
+    def model_options(self, base: ModelOptions | None = None) -> ModelOptions:
+        """The model options of this boat.
+
+        ``base`` (default: the :class:`ModelOptions` defaults) with the file's optional
+        ``[model]`` table over it.
+        """
+        return self.model.apply(base)
+
+    @field_validator("model")
+    @classmethod
+    def _no_log_profile(cls, spec: ModelOptionsSpec) -> ModelOptionsSpec:
+        if spec.log_profile is not None:
+            raise ValueError("log_profile is not a [model] key of a boat file: set "
+                             "environment.log_profile instead")
+        return spec
 
     @field_validator("added_mass")
     @classmethod

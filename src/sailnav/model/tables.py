@@ -24,11 +24,10 @@ import casadi as ca
 import numpy as np
 from scipy.interpolate import CubicSpline, PchipInterpolator
 
+from sailnav.model.options import TableKind
 from sailnav.model.params import FoilTable
 
 __all__ = ["TableKind", "coefficient_function", "full_table", "interpolant_difference"]
-
-TableKind = Literal["pchip", "bspline"]
 
 
 def full_table(table: FoilTable, kind: Literal["sail", "fin"]) -> tuple[np.ndarray, ...]:

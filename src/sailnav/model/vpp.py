@@ -20,7 +20,8 @@ import numpy as np
 from sailnav.model.polar import Polar
 from sailnav.model.yacht import YachtModel
 
-__all__ = ["SteadyState", "compute_polar", "steady_sailing_state", "steady_state", "trim"]
+__all__ = ["LEEWAY_KINDS", "SteadyState", "compute_polar", "steady_sailing_state", "steady_state",
+           "trim"]
 
 _DEFAULT_TWA = np.arange(0.0, 181.0, 5.0)
 
@@ -128,15 +129,34 @@ def compute_polar(model: YachtModel | None = None, tws: float | np.ndarray = 4.0
                  source=f"{model.boat.name} model polar")
 
 
+LEEWAY_KINDS = ("body", "hull", "ground")
+"""Definitions of the leeway angle that :func:`trim` can hold the course with."""
+
+
+def _leeway_expr(model: YachtModel, x: ca.SX, u: ca.SX, w: ca.SX, kind: str) -> ca.SX:
+    """The leeway angle of a steady state (``p = r = 0``), from the model's own outputs."""
+    if kind == "body":
+        return ca.atan2(x[5], x[4])
+    out = model.outputs(x=x, u=u, w=w, d=ca.DM.zeros(4))
+    if kind == "hull":
+        # the hull's apparent flow angle of eq 28: atan2(v / cos(phi), u) at p = r = 0
+        return -out["hull_flow_angle"]
+    if kind == "ground":
+        xdot = out["xdot"]
+        dc = ca.atan2(xdot[1], xdot[0]) - x[3]
+        return ca.atan2(ca.sin(dc), ca.cos(dc))
+    raise ValueError(f"leeway must be one of {LEEWAY_KINDS}, got {kind!r}")
+
+
 def trim(model: YachtModel, tws: float, alpha_tw: float, psi: float, sheet: float,
          y_w: float | None = None, course: float | None = None,
-         guess: np.ndarray | None = None) -> SteadyState:
+         guess: np.ndarray | None = None, leeway: str = "body") -> SteadyState:
     """Steady state with the heading (or the course) held and the rudder trimmed.
 
     Solves ``udot = vdot = pdot = rdot = 0`` with ``p = r = 0`` for ``(u, v, phi, delta_r)``
     by Newton's method on the model's exact Jacobian. With ``course`` given, the heading is
-    an unknown too and the course over ground ``psi + atan2(v, u)`` (heading plus leeway
-    angle) is held instead of ``psi``.
+    an unknown too and the course ``psi + leeway`` (heading plus leeway angle) is held
+    instead of ``psi``.
 
     Parameters
     ----------
@@ -154,26 +174,41 @@ def trim(model: YachtModel, tws: float, alpha_tw: float, psi: float, sheet: floa
         Course to hold (rad), or ``None`` to hold ``psi``.
     guess
         Initial ``[u, v, phi, delta_r]``.
+    leeway
+        The leeway angle that makes the course, and that is returned as ``leeway``:
+        ``"body"`` ``atan2(v, u)``, the drift angle in the body frame; ``"hull"`` the hull's
+        apparent flow angle of eq 28, ``atan2(v / cos(phi), u)`` (the reading of the
+        published course-60 deg figures); ``"ground"`` the angle of the velocity over
+        ground, ``atan2(v cos(phi), u)`` (the model's kinematics: the course made good).
     """
+    if leeway not in LEEWAY_KINDS:
+        raise ValueError(f"leeway must be one of {LEEWAY_KINDS}, got {leeway!r}")
+    if course is not None and leeway != "body":
+        # The body-frame course is the robust first step: start the other definitions there.
+        first = trim(model, tws, alpha_tw, psi, sheet, y_w, course, guess)
+        if first["success"]:
+            guess, psi = first["z"][:4], float(first["psi"])
     z = ca.SX.sym("z", 5)
     su, sv, phi, dr, hd = (z[i] for i in range(5))
     x = ca.vertcat(0, 0, phi, hd, su, sv, 0, 0)
     inputs = [dr, sheet] + ([y_w if y_w is not None else 0.0] if model.nu == 3 else [])
-    xdot = model.f(x, ca.vertcat(*inputs), ca.vertcat(tws, alpha_tw), ca.DM.zeros(4))
+    uu, ww = ca.vertcat(*inputs), ca.vertcat(tws, alpha_tw)
+    xdot = model.f(x, uu, ww, ca.DM.zeros(4))
     res = xdot[4:8] / ca.DM(np.diag(model.M))
+    lee = _leeway_expr(model, x, uu, ww, leeway)
     if course is None:
         g = ca.vertcat(res, hd - psi)
     else:
-        g = ca.vertcat(res, hd + ca.atan2(sv, su) - course)
+        g = ca.vertcat(res, hd + lee - course)
     newton = ca.rootfinder("trim", "newton", ca.Function("g", [z], [g]),
                            {"abstol": 1e-12, "max_iter": 100, "error_on_fail": False})
     z0 = np.r_[guess if guess is not None else [3.0, 0.05, 0.1, 0.0], psi]
     zs = np.asarray(newton(z0)).ravel()
     ok = bool(newton.stats()["success"])
     su_, sv_, phi_, dr_, psi_ = zs
+    lee_val = float(ca.Function("lee", [z], [lee])(zs))
     return SteadyState(speed=float(np.hypot(su_, sv_)), u=su_, v=sv_, phi=phi_, psi=psi_,
-                       delta_r=dr_, sheet=sheet, leeway=float(np.arctan2(sv_, su_)),
-                       heel=phi_, success=ok, z=zs)
+                       delta_r=dr_, sheet=sheet, leeway=lee_val, heel=phi_, success=ok, z=zs)
 
 
 def steady_sailing_state(model: YachtModel, tws: float, alpha_tw: float, course: float,
@@ -182,8 +217,8 @@ def steady_sailing_state(model: YachtModel, tws: float, alpha_tw: float, course:
 
     The sheet of the fastest steady state at that true wind angle
     (:func:`steady_state`, mirrored to the boat's tack), then the rudder, heel, leeway and
-    heading re-trimmed by :func:`trim` so that the course is held exactly on this tack (the
-    righting term is asymmetric).
+    heading re-trimmed by :func:`trim` so that the course over ground is held exactly on
+    this tack (the righting term is asymmetric).
 
     Parameters
     ----------
@@ -213,7 +248,7 @@ def steady_sailing_state(model: YachtModel, tws: float, alpha_tw: float, course:
     ss = steady_state(model, tws, float(np.rad2deg(abs(rel))))
     guess = np.array([ss["u"], side * ss["v"], side * ss["phi"], side * ss["delta_r"]])
     tr = trim(model, tws, alpha_tw, course - side * ss["leeway"], ss["sheet"],
-              course=course, guess=guess)
+              course=course, guess=guess, leeway="ground")
     if not (ss["success"] and tr["success"]) or tr["u"] <= 0:
         raise RuntimeError(f"no steady sailing state on course {np.rad2deg(course):.1f} deg "
                            f"with the wind from {np.rad2deg(wind_from) % 360:.1f} deg")

@@ -26,8 +26,9 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
+from sailnav.model.options import ModelOptions
 from sailnav.model.params import BoatParams, load_boat
-from sailnav.model.tables import TableKind, coefficient_function, full_table
+from sailnav.model.tables import coefficient_function, full_table
 
 __all__ = [
     "FORCE_GROUPS",
@@ -47,49 +48,6 @@ SCALAR_OUTPUTS = ("aw_angle", "aw_speed", "sail_angle", "sail_aoa", "sail_lift",
                   "rudder_drag", "keel_flow_angle", "keel_speed", "hull_flow_angle",
                   "hull_speed", "hull_resistance", "wind_profile")
 OUTPUT_NAMES = ("xdot", *SCALAR_OUTPUTS, *FORCE_GROUPS)
-
-
-@dataclass(frozen=True)
-class ModelOptions:
-    """Variants of the one model definition.
-
-    Parameters
-    ----------
-    tables
-        Coefficient-table interpolant: ``"pchip"`` (exact, the plant) or ``"bspline"``
-        (C2, for NLP solvers).
-    smooth
-        Replace the non-smooth pieces by smooth approximations for the NMPC's internal use:
-        the luffing saturation ``sat(alpha_aw, +-delta_s_bar)`` by a smooth clamp of width
-        ``eps_angle``; ``x|x|`` in the damping by ``x sqrt(x^2 + eps_rate^2)``; speeds
-        ``sqrt(.)`` by ``sqrt(. + eps_speed^2)``.
-    eps_angle, eps_rate, eps_speed
-        Smoothing widths (rad, rad/s, m/s).
-    moving_mass
-        Add the moving-mass input ``y_w`` as a third input.
-    righting_asymmetry
-        Keep the ``a phi_deg^2`` term of the righting moment (it makes the heel slightly
-        asymmetric between tacks); ``False`` is used for the mirror-symmetry check.
-    log_profile
-        Override the boat file's log wind profile switch (``None``: use the file).
-    """
-
-    tables: TableKind = "pchip"
-    smooth: bool = False
-    eps_angle: float = 0.02
-    eps_rate: float = 0.01
-    eps_speed: float = 0.05
-    moving_mass: bool = False
-    righting_asymmetry: bool = True
-    log_profile: bool | None = None
-
-    def __post_init__(self) -> None:
-        if self.tables not in ("pchip", "bspline"):
-            raise ValueError(f"ModelOptions.tables must be 'pchip' or 'bspline', got "
-                             f"{self.tables!r}")
-        for k in ("eps_angle", "eps_rate", "eps_speed"):
-            if not getattr(self, k) > 0:
-                raise ValueError(f"ModelOptions.{k} must be > 0, got {getattr(self, k)}")
 
 
 def _clamp_smooth(x: ca.SX, lo: ca.SX, hi: ca.SX, eps: float) -> ca.SX:
@@ -114,7 +72,10 @@ class YachtModel:
     boat
         Validated boat parameters; ``None`` loads the shipped 12 m yacht.
     options
-        Model variant (tables, smoothing, moving mass, ...).
+        Model variant (tables, smoothing, hull inflow, moving mass, ...). ``None``: the
+        boat file's options (its optional ``[model]`` table over the defaults, see
+        :meth:`BoatParams.model_options`). An explicit :class:`ModelOptions` is used as
+        given; :meth:`variant` changes some options and keeps the others.
 
     Attributes
     ----------
@@ -132,7 +93,7 @@ class YachtModel:
 
     def __init__(self, boat: BoatParams | None = None, options: ModelOptions | None = None):
         self.boat = boat if boat is not None else load_boat()
-        self.options = options if options is not None else ModelOptions()
+        self.options = options if options is not None else self.boat.model_options()
         self.nx = 8
         self.nu = 3 if self.options.moving_mass else 2
         self.M = self.boat.mass_matrix()
@@ -146,7 +107,11 @@ class YachtModel:
 
     @functools.cached_property
     def smooth_variant(self) -> YachtModel:
-        """The NLP-friendly variant: B-spline tables and smooth saturations."""
+        """The NLP-friendly variant: B-spline tables and smooth saturations.
+
+        Only ``tables`` and ``smooth`` change; every other option (hull inflow, smoothing
+        widths, moving mass, ...) is this model's.
+        """
         return self.variant(tables="bspline", smooth=True)
 
     # --------------------------------------------------------------- definition
@@ -248,12 +213,16 @@ class YachtModel:
         tau_keel = ca.vertcat(lift_k * ca.sin(alpha_ak) - drag_k * ca.cos(alpha_ak),
                               side_k, side_k * abs(zk), side_k * xk)
 
-        # Hull (eq 28-29): resistance only, along the hull's apparent flow.
+        # Hull (eq 28-29): resistance only, along the hull's apparent flow. The table is fed
+        # the keel's apparent speed (the authors' code) or the hull's own (eq 28).
         xh, yh, zh = bp.hull.position
         v_ahx = -su + sr * yh
         v_ahy = (-sv - sr * xh + sp * zh) / cphi
         alpha_ah = ca.atan2(v_ahy, -v_ahx)
-        v_ah = self._norm(v_ahx, v_ahy)
+        if opt.hull_inflow == "keel":
+            v_ah = self._norm(v_aku, v_akv)
+        else:
+            v_ah = self._norm(v_ahx, v_ahy)
         hull_tab = coefficient_function(
             "hull_resistance", np.asarray(bp.hull.speeds),
             1000.0 * np.asarray(bp.hull.resistance_kN), opt.tables, periodic=False)
@@ -354,5 +323,5 @@ class YachtModel:
         """One line naming the boat and the variant."""
         o = self.options
         return (f"{self.boat.name} (tables={o.tables}, smooth={o.smooth}, "
-                f"moving_mass={o.moving_mass})")
+                f"hull_inflow={o.hull_inflow}, moving_mass={o.moving_mass})")
 

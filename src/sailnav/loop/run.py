@@ -1,8 +1,10 @@
 """One closed-loop run: environment, reference, measurement, controller, plant, recorder.
 
 :func:`run` is a pure function of ``(scenario, seed)``: every random number comes from
-generators spawned from ``numpy.random.SeedSequence(seed)`` (wind and waves first, then the
-measurement noise), so the same pair gives bit-identical results. Expensive, deterministic
+generators spawned from ``numpy.random.SeedSequence(seed)``: the environment (wind, then
+waves), the measurement noise, the plant's perturbation factors, in that order; the same
+pair gives bit-identical results, and paired controllers (same seed) meet the same wind and
+the same boat. Expensive, deterministic
 pieces (the model, its polar, the planner's value function, the NMPC solver) are built once
 per process and reused across runs (:mod:`sailnav.study.cache`).
 """
@@ -150,10 +152,10 @@ def run(scenario: Scenario, seed: int | None = None, *,
     """
     sc = scenario
     seed = check_seed(sc.seed if seed is None else seed, sc.source)
-    env_rng, noise_rng = (np.random.default_rng(s)
-                          for s in np.random.SeedSequence(seed).spawn(2))
+    env_rng, noise_rng, plant_rng = (np.random.default_rng(s)
+                                     for s in np.random.SeedSequence(seed).spawn(3))
     env = Environment.realise(sc, env_rng)
-    model = cache.plant_model(sc.boat)
+    model, plant_info = cache.plant(sc, plant_rng)
     controller = cache.controller(sc)
     controller.reset()
     legs = Legs(sc, env, controller.horizon)
@@ -199,4 +201,4 @@ def run(scenario: Scenario, seed: int | None = None, *,
         scenario=sc, seed=seed, records=records, x_final=x, t_final=t, status=status.value,
         message=message, nominal=legs.nominal(), model=model, wall_time=wall,
         controller_name=sc.controller.kind, pred_margins=records["pred_margin_min"],
-        leg_final=legs.index)
+        leg_final=legs.index, plant=plant_info)

@@ -10,28 +10,79 @@ from __future__ import annotations
 
 import functools
 import json
+from typing import Any
 
-from sailnav.model.params import load_boat
+import numpy as np
+
+from sailnav.model.options import ModelOptions
+from sailnav.model.params import BoatParams, load_boat
 from sailnav.model.polar import Polar
 from sailnav.model.yacht import YachtModel
 from sailnav.study.scenario import Scenario
 
-__all__ = ["controller", "plan", "plant_model", "polar"]
-
-
-@functools.lru_cache(maxsize=8)
-def plant_model(boat: str) -> YachtModel:
-    """The exact (pchip) model of a boat file or shipped boat name."""
-    return YachtModel(load_boat(boat))
+__all__ = ["boat", "controller", "model", "nominal_model", "plan", "plant", "plant_model",
+           "polar"]
 
 
 @functools.lru_cache(maxsize=16)
-def polar(boat: str, source: str, tws: float) -> Polar:
-    """The planner's polar: the model's own (``source = "model"``) or a ``.pol`` file."""
+def boat(path: str) -> BoatParams:
+    """The validated boat of a boat file or shipped boat name."""
+    return load_boat(path)
+
+
+@functools.lru_cache(maxsize=32)
+def model(path: str, options: ModelOptions | None = None) -> YachtModel:
+    """The model of a boat with the given options (default: the boat file's own)."""
+    return YachtModel(boat(path), options)
+
+
+def plant_model(path: str) -> YachtModel:
+    """The model of a boat file or shipped boat name with the file's own options."""
+    return model(path, boat(path).model_options())
+
+
+def model_options(sc: Scenario, path: str | None = None) -> ModelOptions:
+    """The scenario's ``[model]`` table over the boat file's (``path``: default the boat)."""
+    return sc.model.apply(boat(path or sc.boat).model_options())
+
+
+def nominal_model(sc: Scenario) -> YachtModel:
+    """The controller's and the planner's model: the scenario's boat and model options."""
+    return model(sc.boat, model_options(sc))
+
+
+@functools.lru_cache(maxsize=64)
+def _perturbed(path: str, options: ModelOptions, factors: tuple[tuple[str, float], ...],
+               source: str) -> YachtModel:
+    from sailnav.model.perturb import apply_factors
+
+    return YachtModel(apply_factors(boat(path), dict(factors), source), options)
+
+
+def plant(sc: Scenario, rng: np.random.Generator) -> tuple[YachtModel, dict[str, Any]]:
+    """The plant's model for one run, and what was drawn for it.
+
+    The plant sails ``plant.boat`` (default the scenario's boat) with the scenario's model
+    options, its parameters scaled by the ``[plant.perturb]`` factors drawn from ``rng`` (the
+    run's plant generator, shared by paired controllers). Without a perturbation or another
+    boat this is the nominal model itself.
+    """
+    path = sc.plant.boat or sc.boat
+    opts = model_options(sc, path)
+    factors = sc.plant.perturb.draw(rng)
+    info = {"boat": path, "factors": factors}
+    if all(f == 1.0 for f in factors.values()):
+        return model(path, opts), info
+    return _perturbed(path, opts, tuple(sorted(factors.items())), sc.source), info
+
+
+@functools.lru_cache(maxsize=16)
+def polar(path: str, options: ModelOptions | None, source: str, tws: float) -> Polar:
+    """The planner's polar: the nominal model's own (``source = "model"``) or a ``.pol`` file."""
     if source == "model":
         from sailnav.model.vpp import compute_polar
 
-        return compute_polar(plant_model(boat), tws)
+        return compute_polar(model(path, options), tws)
     from sailnav.planner import load_polar
 
     return load_polar(source)
@@ -62,38 +113,43 @@ def planner_problem(sc: Scenario, leg: int = 0) -> dict:
 
 
 @functools.lru_cache(maxsize=16)
-def _plan(boat: str, problem_json: str, polar_source: str, tws: float,  # noqa: ANN202
-          source: str = "scenario"):
+def _plan(path: str, options: ModelOptions, problem_json: str,  # noqa: ANN202
+          polar_source: str, tws: float, source: str = "scenario"):
     from sailnav.planner import PlannerProblem, solve
 
     problem = PlannerProblem.from_mapping(json.loads(problem_json), f"{source} [planner]")
-    pol = polar(boat, polar_source, tws) if polar_source == "model" else None
+    pol = polar(path, options, polar_source, tws) if polar_source == "model" else None
     return solve(problem, pol)
 
 
 def plan(sc: Scenario, leg: int = 0):  # noqa: ANN201 - PlanResult
     """The solved plan of a scenario's leg (cached by its planner settings and polar)."""
-    return _plan(sc.boat, json.dumps(planner_problem(sc, leg), sort_keys=True),
+    return _plan(sc.boat, model_options(sc), json.dumps(planner_problem(sc, leg),
+                                                        sort_keys=True),
                  sc.planner.polar, float(sc.wind.speed), sc.source)
 
 
 @functools.lru_cache(maxsize=16)
-def _controller(boat: str, kind: str, spec_json: str):  # noqa: ANN202
+def _controller(path: str, options: ModelOptions, kind: str,  # noqa: ANN202
+                spec_json: str):
     from sailnav.study.scenario import ControllerSpec
 
     spec = ControllerSpec.model_validate(json.loads(spec_json))
-    model = plant_model(boat)
+    nominal = model(path, options)
     if kind == "los":
         from sailnav.control.los import LOSController
 
-        return LOSController(model, spec.los)
+        return LOSController(nominal, spec.los)
     from sailnav.control.nmpc import NMPC
 
-    return NMPC(model, spec.nmpc_settings())
+    return NMPC(nominal, spec.nmpc_settings())
 
 
 def controller(sc: Scenario):  # noqa: ANN201 - a Controller
-    """The scenario's controller (cached by boat and controller settings; reset per run)."""
+    """The scenario's controller on the nominal model (cached; reset per run).
+
+    Cached by boat, model options and controller settings.
+    """
     spec = sc.controller
-    return _controller(sc.boat, spec.kind, json.dumps(spec.model_dump(mode="json"),
-                                                      sort_keys=True))
+    return _controller(sc.boat, model_options(sc), spec.kind,
+                       json.dumps(spec.model_dump(mode="json"), sort_keys=True))

@@ -177,13 +177,15 @@ class RunResult:
     message: str = ""
     nominal: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
     legs: list[dict[str, Any]] = field(default_factory=list)
+    plant: dict[str, Any] = field(default_factory=dict)
 
     # -------------------------------------------------------------- building
     @classmethod
     def from_records(cls, *, scenario: Any, seed: int, records: dict, x_final: np.ndarray,
                      t_final: float, status: str, message: str, nominal: Any,
                      model: YachtModel, wall_time: float, controller_name: str,
-                     pred_margins: np.ndarray, leg_final: int = 0) -> RunResult:
+                     pred_margins: np.ndarray, leg_final: int = 0,
+                     plant: dict[str, Any] | None = None) -> RunResult:
         """Assemble the dataset, margins, events and metrics of a finished loop."""
         from sailnav.analysis.margins import Margins, MarginSettings
         from sailnav.control.settings import ConstraintSettings
@@ -252,7 +254,7 @@ class RunResult:
         events = _events(t, aw, np.append(fb, False), arrivals, goals, status, message,
                          t_final)
         res = cls(data=ds, metrics={}, events=events, scenario=resolved, seed=seed,
-                  status=status, message=message, nominal=nom)
+                  status=status, message=message, nominal=nom, plant=dict(plant or {}))
         res.metrics = res.compute_metrics(wall_time=wall_time, controller=controller_name)
         return res
 
@@ -316,6 +318,10 @@ class RunResult:
         for name in MARGIN_NAMES:
             g = ds[f"margin_{name}"].values[:-1]
             m[f"time_violating_{name}"] = float(np.sum(dt[g < 0]))
+        stated = (self.scenario.get("plant") or {}).get("perturb") or {}
+        for k, f in (self.plant.get("factors") or {}).items():
+            if k in stated:
+                m[f"plant_{k}"] = float(f)
         return m
 
     # ----------------------------------------------------------------- files
@@ -336,6 +342,7 @@ class RunResult:
             run_id=self.run_id, identity=dumps_json(self.identity),
             scenario=dumps_json(self.scenario), seed=str(int(self.seed)), status=self.status,
             message=self.message, metrics=dumps_json(self.metrics), legs=dumps_json(self.legs),
+            plant=dumps_json(self.plant),
             events=dumps_json(self.events), versions=dumps_json(package_versions()))
         ds["nominal"] = (("nominal_step", "nominal_field"), self.nominal)
         ds = ds.assign_coords(nominal_field=["t", "x", "y", "psi", "speed"])
@@ -357,7 +364,8 @@ class RunResult:
         return atomic_write_text(path, dumps_json({
             "run_id": self.run_id, "identity": self.identity, "scenario": self.scenario,
             "seed": self.seed, "status": self.status, "message": self.message,
-            "metrics": self.metrics, "legs": self.legs, "events": self.events,
+            "metrics": self.metrics, "legs": self.legs, "plant": self.plant,
+            "events": self.events,
             "versions": package_versions()},
             indent=2))
 
@@ -452,7 +460,8 @@ class RunResult:
                    events=json.loads(attrs["events"]), scenario=json.loads(attrs["scenario"]),
                    seed=int(attrs["seed"]), status=attrs["status"],
                    message=attrs.get("message", ""), nominal=nominal,
-                   legs=[nan_for_null(g) for g in json.loads(attrs.get("legs", "[]"))])
+                   legs=[nan_for_null(g) for g in json.loads(attrs.get("legs", "[]"))],
+                   plant=json.loads(attrs.get("plant", "{}")))
 
     # ------------------------------------------------------------- outcome
     @property

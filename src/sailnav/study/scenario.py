@@ -18,6 +18,8 @@ from sailnav.cliargs import MAX_SEED
 from sailnav.control.settings import NMPCSettings
 from sailnav.errors import ConfigError, load_toml, validate_mapping
 from sailnav.io.names import SafeName
+from sailnav.model.options import ModelOptionsSpec
+from sailnav.model.perturb import PerturbSpec
 from sailnav.wind.spec import WaveSpec, WindSpec
 
 __all__ = [
@@ -31,6 +33,7 @@ __all__ = [
     "MeasurementSpec",
     "PaperFigures",
     "PlannerSpec",
+    "PlantSpec",
     "Scenario",
     "SimSpec",
     "StartSpec",
@@ -222,12 +225,27 @@ class PaperFigures(_Strict):
     note: str = ""
 
 
+class PlantSpec(_Strict):
+    """The plant, when it differs from the controller's model (``[plant]``).
+
+    ``boat``: another boat file for the plant (relative paths: to the scenario file);
+    ``perturb``: factors on the plant boat's parameters, fixed or drawn per seed (see
+    :class:`sailnav.model.perturb.PerturbSpec`). The controller and the planner keep the
+    scenario's boat.
+    """
+
+    boat: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
+    perturb: PerturbSpec = PerturbSpec()
+
+
 class Scenario(_Strict):
     """One closed-loop case. A run is a pure function of (scenario, seed)."""
 
     name: SafeName
     description: str = ""
     boat: Annotated[str, Field(min_length=1, max_length=4096)] = "xiao_jouffroy_12m"
+    model: ModelOptionsSpec = ModelOptionsSpec()
+    plant: PlantSpec = PlantSpec()
     duration: Annotated[float, Field(gt=0, le=3600)]
     seed: Annotated[int, Field(ge=0, le=MAX_SEED)] = 0
     seeds: Annotated[int, Field(ge=1, le=100000)] = 10
@@ -369,6 +387,18 @@ def resolve_files(sc: Scenario, base: Path) -> Scenario:
     except ConfigError as exc:
         raise ConfigError(f"{src}: key 'boat':\n{exc}", source=src, key="boat") from None
     updates: dict[str, Any] = {"boat": boat}
+    plant = sc.plant
+    if plant.boat is not None:
+        pb = _resolve_file(plant.boat, base, src, "plant.boat", "boat file")
+        try:
+            load_boat(pb)
+        except ConfigError as exc:
+            raise ConfigError(f"{src}: key 'plant.boat':\n{exc}", source=src,
+                              key="plant.boat") from None
+        plant = plant.model_copy(update={"boat": pb})
+        updates["plant"] = plant
+    if plant.perturb.entries():
+        plant.perturb.check(load_boat(plant.boat or boat), src)
     if sc.planner.polar != "model":
         from sailnav.planner import load_polar
 

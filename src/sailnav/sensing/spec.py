@@ -227,7 +227,7 @@ _REALISTIC = SensingSpec.model_construct(
     attitude=AttitudeSpec(heading_sd_deg=1.5, heading_bias_deg=0.0, heel_sd_deg=1.0,
                           rate_hz=10.0, delay=0.05),
     gyro=GyroSpec(roll_rate_sd_deg_s=0.3, yaw_rate_sd_deg_s=0.3, rate_hz=10.0, delay=0.05),
-    speed=SpeedSpec(surge_sd=0.1, sway_sd=0.1, rate_hz=5.0, delay=0.2),
+    speed=SpeedSpec(surge_sd=0.1, sway_sd=0.1, rate_hz=4.0, delay=0.2),
     anemometer=AnemometerSpec(speed_sd=0.1, speed_sd_fraction=0.03, speed_bias=0.0,
                               angle_sd_deg=2.5, angle_bias_deg=1.0, rate_hz=10.0, delay=0.25),
     estimator=EstimatorSpec(position_time_constant=2.0, wind_window=10.0),

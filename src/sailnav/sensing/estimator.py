@@ -16,10 +16,11 @@ State (:class:`StateEstimator`)
 True wind (:class:`WindFilter`)
     Each apparent-wind sample is turned into a true-wind vector by the inverse triangle
     (:mod:`sailnav.sensing.triangle`) with the state estimate of the step the sample was
-    taken; the NED components are averaged over the last ``n = round(window / dt)`` control
-    steps (fewer at the start; at least 1) and returned as ``[V_tw, alpha_tw]``. A moving
-    average of the vector (rather than of speed and angle) has no wrap-around and is exact
-    for a constant wind.
+    taken; the NED components over the last ``n = round(window / dt)`` control steps (fewer
+    at the start; at least 1) are averaged (``"mean"``) or fitted by a least-squares line
+    evaluated at the newest step (``"linear"``), and returned as ``[V_tw, alpha_tw]``.
+    Filtering the vector (rather than speed and angle) has no wrap-around; both filters are
+    exact for a constant wind, the line also for components changing linearly in time.
 """
 
 from __future__ import annotations
@@ -112,26 +113,47 @@ class PositionFilter:
 
 
 class WindFilter:
-    """Moving average of the true-wind vector over a window of control steps.
+    """Moving filter of the true-wind vector over a window of control steps.
 
     Parameters
     ----------
     n
         Window length in control steps (>= 1).
+    method
+        ``"mean"``: the average of the window (lags a changing wind by ``(n - 1) / 2``
+        steps); ``"linear"``: the least-squares straight line through the window, evaluated
+        at the newest step (no lag for components changing linearly in time; its noise is
+        about twice the mean's).
     """
 
-    def __init__(self, n: int):
+    def __init__(self, n: int, method: str = "mean"):
+        if method not in ("mean", "linear"):
+            raise ValueError(f"method must be 'mean' or 'linear', got {method!r}")
         self.n = max(1, int(n))
+        self.method = method
         self._buf: deque[np.ndarray] = deque(maxlen=self.n)
+        self._weights: dict[int, np.ndarray] = {}
 
     def reset(self) -> None:
         """Forget the window (a new run)."""
         self._buf.clear()
 
+    def weights(self, m: int) -> np.ndarray:
+        """The filter's weights of the ``m`` samples in the window, oldest first."""
+        if m not in self._weights:
+            if self.method == "mean" or m < 3:
+                w = np.full(m, 1.0 / m) if self.method == "mean" else np.eye(m)[-1]
+            else:
+                j = np.arange(m, dtype=float)
+                jb = j.mean()
+                w = 1.0 / m + (j - jb) * (m - 1 - jb) / np.sum((j - jb) ** 2)
+            self._weights[m] = w
+        return self._weights[m]
+
     def update(self, vec: np.ndarray) -> np.ndarray:
         """Add this step's NED vector and return the filtered ``[V_tw, alpha_tw]``."""
         self._buf.append(np.asarray(vec, float))
-        return to_polar(np.mean(np.stack(self._buf), axis=0))
+        return to_polar(self.weights(len(self._buf)) @ np.stack(self._buf))
 
 
 class StateEstimator:

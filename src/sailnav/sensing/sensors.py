@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sailnav.sensing.channel import Channel, Reading, Timing, steps, timing
+from sailnav.sensing.ekf import ExtendedKalmanFilter
 from sailnav.sensing.estimator import StateEstimator, WindFilter, gain
 from sailnav.sensing.spec import SensingSpec
 from sailnav.sensing.triangle import WindTriangle
@@ -116,7 +117,12 @@ class Sensors:
         self.estimator = StateEstimator(est_model, self.dt,
                                         gain(g.period_s, s.estimator.position_time_constant),
                                         g.delay)
-        self.wind_filter = WindFilter(steps(s.estimator.wind_window, self.dt))
+        self.ekf: ExtendedKalmanFilter | None = None
+        if s.estimator.kind == "ekf":
+            self.ekf = ExtendedKalmanFilter(est_model, self.dt, _variances(s),
+                                            max(tm.delay for tm in self.timings.values()))
+        self.wind_filter = WindFilter(steps(s.estimator.wind_window, self.dt),
+                                      s.estimator.wind_filter)
         a = self.timings["anemometer"]
         self._history: deque[tuple[int, np.ndarray]] = deque(maxlen=a.delay + a.period + 1)
         tau = s.gnss.correlation_time
@@ -128,12 +134,15 @@ class Sensors:
         for ch in self._channels.values():
             ch.reset()
         self.estimator.reset()
+        if self.ekf is not None:
+            self.ekf.reset()
         self.wind_filter.reset()
         self._history.clear()
         self._k = 0
         self._gnss_error: np.ndarray | None = None
         self._wind_taken: int | None = None
         self._wind_vec = np.zeros(2)
+        self._wind_est: np.ndarray | None = None
 
     # ---------------------------------------------------------------- measurement
     def _measure(self, k: int, x: np.ndarray, aw: np.ndarray) -> dict[str, np.ndarray]:
@@ -175,8 +184,8 @@ class Sensors:
         x_true
             The plant's true state (8,).
         u_applied
-            The inputs applied over the previous interval (not used by this estimator;
-            part of the interface for a model-based filter).
+            The inputs applied over the previous interval (from the previous control step
+            to this one; zeros at the first step): the EKF's prediction uses them.
         w_true
             The true wind ``[V_tw, alpha_tw]`` at the boat.
 
@@ -185,7 +194,6 @@ class Sensors:
         Observation
             The state and true-wind estimates, the anemometer's reading and the readings.
         """
-        del u_applied
         x = np.array(x_true, dtype=float)
         w = np.array(w_true, dtype=float)
         aw_true = self.plant_triangle.apparent(x, w)
@@ -201,7 +209,12 @@ class Sensors:
         rd: dict[str, Reading] = {}
         for name, ch in self._channels.items():
             rd[name] = ch.update(k, raw[name] if ch.is_sample_step(k) else None)
-        x_est = self.estimator.update(k, rd["gnss"], rd["attitude"], rd["gyro"], rd["speed"])
+        if self.ekf is None:
+            x_est = self.estimator.update(k, rd["gnss"], rd["attitude"], rd["gyro"],
+                                          rd["speed"])
+        else:
+            wind_prev = np.zeros(2) if self._wind_est is None else self._wind_est
+            x_est = self.ekf.update(k, rd, np.asarray(u_applied, float), wind_prev)
         self._history.append((k, x_est))
         aw = rd["anemometer"]
         if aw.taken != self._wind_taken:
@@ -209,5 +222,15 @@ class Sensors:
             self._wind_vec = self.triangle.true_wind_ned(x_then, aw.value)
             self._wind_taken = aw.taken
         wind_est = self.wind_filter.update(self._wind_vec)
+        self._wind_est = wind_est
         return Observation(float(t), x_est.copy(), wind_est, aw.value.copy(), aw_true,
                            {name: r.value for name, r in rd.items()})
+
+
+def _variances(s: SensingSpec) -> np.ndarray:
+    """Measurement variance of each state ``[x, y, phi, psi, u, v, p, r]`` (SI units)."""
+    d2r = math.pi / 180.0
+    sd = np.array([s.gnss.sd, s.gnss.sd, s.attitude.heel_sd_deg * d2r,
+                   s.attitude.heading_sd_deg * d2r, s.speed.surge_sd, s.speed.sway_sd,
+                   s.gyro.roll_rate_sd_deg_s * d2r, s.gyro.yaw_rate_sd_deg_s * d2r])
+    return sd**2

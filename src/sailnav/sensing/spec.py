@@ -35,8 +35,10 @@ the sub-tables override it one by one::
     angle_bias_deg = 1.0
 
     [sensing.estimator]
+    kind = "complementary"         # or "ekf" (extended Kalman filter on the yacht model)
     position_time_constant = 2.0   # s, complementary filter of GNSS and dead reckoning
-    wind_window = 10.0             # s, moving average of the true-wind vector
+    wind_window = 10.0             # s, filter window of the true-wind vector
+    wind_filter = "linear"         # or "mean" (moving average)
 
 Every sub-table also takes ``rate_hz`` and ``delay``. The values of each preset, their
 sources and the models of the sensors are in ``docs/sensing.md``. Sampling and delay run on
@@ -169,12 +171,19 @@ class AnemometerSpec(_Strict):
 
 
 class EstimatorSpec(_Strict):
-    """The estimator: position filter time constant and true-wind averaging window."""
+    """The estimator: the state filter and the true-wind averaging window."""
 
+    kind: Literal["complementary", "ekf"] | None = Field(
+        None, description='state filter: "complementary" (GNSS and dead reckoning) or "ekf" '
+                          "(extended Kalman filter on the yacht model)")
     position_time_constant: TimeConstant | None = Field(
-        None, description="time constant of the GNSS correction, s; 0: take each fix")
+        None, description="time constant of the complementary filter's GNSS correction, s; "
+                          "0: take each fix")
     wind_window: TimeConstant | None = Field(
-        None, description="moving-average window of the true-wind vector, s; 0: no averaging")
+        None, description="window of the true-wind vector's filter, s; 0: no filtering")
+    wind_filter: Literal["mean", "linear"] | None = Field(
+        None, description='"mean" (moving average) or "linear" (least-squares line through '
+                          "the window, read at its newest end)")
 
 
 class SensingSpec(_Strict):
@@ -217,7 +226,8 @@ _PERFECT = SensingSpec.model_construct(
     anemometer=AnemometerSpec(speed_sd=0.0, speed_sd_fraction=0.0, speed_bias=0.0,
                               angle_sd_deg=0.0, angle_bias_deg=0.0, rate_hz="control",
                               delay=0.0),
-    estimator=EstimatorSpec(position_time_constant=0.0, wind_window=0.0),
+    estimator=EstimatorSpec(kind="complementary", position_time_constant=0.0, wind_window=0.0,
+                            wind_filter="mean"),
 )
 
 # Sources and reasoning for each value: docs/sensing.md ("The realistic preset").
@@ -230,7 +240,8 @@ _REALISTIC = SensingSpec.model_construct(
     speed=SpeedSpec(surge_sd=0.1, sway_sd=0.1, rate_hz=4.0, delay=0.2),
     anemometer=AnemometerSpec(speed_sd=0.1, speed_sd_fraction=0.03, speed_bias=0.0,
                               angle_sd_deg=2.5, angle_bias_deg=1.0, rate_hz=10.0, delay=0.25),
-    estimator=EstimatorSpec(position_time_constant=2.0, wind_window=10.0),
+    estimator=EstimatorSpec(kind="complementary", position_time_constant=2.0,
+                            wind_window=10.0, wind_filter="linear"),
 )
 
 PRESETS: dict[str, SensingSpec] = {"perfect": _PERFECT, "realistic": _REALISTIC}

@@ -32,6 +32,10 @@ def model() -> YachtModel:
     ({"anemometer": {"angle_bias_deg": float("inf")}}, "anemometer.angle_bias_deg"),
     ({"attitude": {"heading_sd_deg": 90.0}}, "attitude.heading_sd_deg"),
     ({"estimator": {"wind_window": -1.0}}, "estimator.wind_window"),
+    ({"gnss": {"sd": True}}, "gnss.sd"),
+    ({"speed": {"surge_sd": "0.1"}}, "speed.surge_sd"),
+    ({"estimator": {"kind": "kalman"}}, "estimator.kind"),
+    ({"estimator": {"wind_filter": "median"}}, "estimator.wind_filter"),
     ({"preset": "great"}, "preset"),
     ({"compass": {}}, "compass"),
 ])

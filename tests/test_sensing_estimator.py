@@ -105,3 +105,16 @@ def test_the_ekf_filters_attitude_and_speed_noise_below_the_sensors(model):
     rms = np.sqrt((err**2).mean(axis=0))
     assert rms[3] < 0.5 * np.deg2rad(1.5)   # heading
     assert rms[4] < 0.5 * 0.1 and rms[5] < 0.5 * 0.1  # surge, sway
+
+
+def test_a_prediction_that_is_not_finite_restarts_the_ekf_from_the_readings(model):
+    from sailnav.sensing.channel import Reading
+    from sailnav.sensing.ekf import ExtendedKalmanFilter
+
+    ekf = ExtendedKalmanFilter(model, DT, np.full(8, 1e-2), 1)
+    vals = {"gnss": [1.0, 2.0], "attitude": [0.1, 0.2], "speed": [3.0, 0.1],
+            "gyro": [0.0, 0.01]}
+    rd = {n: Reading(np.array(v), 0, False) for n, v in vals.items()}
+    ekf.update(0, rd, np.zeros(2), np.array([5.0, 2.0]))
+    x = ekf.update(1, rd, np.zeros(2), np.array([np.nan, 2.0]))
+    np.testing.assert_array_equal(x, [1.0, 2.0, 0.1, 0.2, 3.0, 0.1, 0.0, 0.01])

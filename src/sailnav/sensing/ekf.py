@@ -12,7 +12,7 @@ Update: every channel with a new sample (GNSS ``[x, y]``, attitude ``[phi, psi]`
 is compared with the estimate stored for that step; the correction (Kalman gain of the
 current covariance, Joseph form) is added to the current estimate and to the stored ones
 since that step. This is the usual first-order treatment of delayed measurements; it is exact
-when the prediction is.
+when the prediction is. A prediction that is not finite restarts the filter from the readings.
 """
 
 from __future__ import annotations
@@ -79,6 +79,14 @@ class ExtendedKalmanFilter:
         self._track.clear()
         self.P = np.diag(self.R)
 
+    def _start(self, k: int, readings: dict[str, Reading]) -> np.ndarray:
+        """The readings as the estimate (the first step, or after a failed prediction)."""
+        x = np.zeros(8)
+        for name, idx in CHANNEL_STATES.items():
+            x[list(idx)] = readings[name].value
+        self._track.append((k, x))
+        return x.copy()
+
     def update(self, k: int, readings: dict[str, Reading], u_prev: np.ndarray,
                wind: np.ndarray) -> np.ndarray:
         """The state estimate at step ``k``.
@@ -95,17 +103,17 @@ class ExtendedKalmanFilter:
             The true-wind estimate held over the last interval.
         """
         if not self._track:
-            x = np.zeros(8)
-            for name, idx in CHANNEL_STATES.items():
-                x[list(idx)] = readings[name].value
-            self._track.append((k, x))
-            return x.copy()
+            return self._start(k, readings)
         u = np.zeros(self.nu)
         u_prev = np.asarray(u_prev, float).ravel()
         u[: min(self.nu, u_prev.size)] = u_prev[: self.nu]
         xn, a = self._step(self._track[-1][1], u, np.asarray(wind, float))
         x = np.asarray(xn).ravel()
         a = np.asarray(a)
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(a))):
+            # The prediction left the model's domain: start again from the readings.
+            self.reset()
+            return self._start(k, readings)
         p = a @ self.P @ a.T + self.Q
         self._track.append((k, x))
         eye = np.eye(8)

@@ -108,7 +108,7 @@ _DELAY_DOC = f"delay from the measurement to its use, s, in [0, {MAX_DELAY:g}]"
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, strict=True)
 
     def _merged(self, base: _Strict) -> _Strict:
         """``base`` with every key given here (not ``None``) replacing its value."""

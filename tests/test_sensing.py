@@ -123,13 +123,17 @@ def _straight(kin: Kinematics, legs: list[tuple[float, np.ndarray]], n: int) -> 
     return out[:n]
 
 
+_ZERO_TABLES = {
+    "gnss": {"sd": 0.0}, "attitude": {"heading_sd_deg": 0.0, "heel_sd_deg": 0.0},
+    "gyro": {"roll_rate_sd_deg_s": 0.0, "yaw_rate_sd_deg_s": 0.0},
+    "speed": {"surge_sd": 0.0, "sway_sd": 0.0},
+    "anemometer": {"speed_sd": 0.0, "speed_sd_fraction": 0.0, "angle_bias_deg": 0.0,
+                   "angle_sd_deg": 0.0}}
+"""The realistic preset's noise and biases set to zero (rates and delays kept)."""
+
+
 def test_zero_noise_realistic_sensors_settle_on_the_true_state_and_wind(model):
-    zero = {"gnss": {"sd": 0.0}, "attitude": {"heading_sd_deg": 0.0, "heel_sd_deg": 0.0},
-            "gyro": {"roll_rate_sd_deg_s": 0.0, "yaw_rate_sd_deg_s": 0.0},
-            "speed": {"surge_sd": 0.0, "sway_sd": 0.0},
-            "anemometer": {"speed_sd": 0.0, "speed_sd_fraction": 0.0, "angle_bias_deg": 0.0,
-                           "angle_sd_deg": 0.0}}
-    spec = SensingSpec(preset="realistic", **zero)
+    spec = SensingSpec(preset="realistic", **_ZERO_TABLES)
     s = Sensors(spec, model, np.random.default_rng(3), DT)
     kin = Kinematics(model)
     # Two legs: a jump in heading, heel and speeds at t = 10 s upsets the dead reckoning
@@ -201,3 +205,17 @@ def test_gnss_gauss_markov_error_has_the_stated_sd_and_lag_one_correlation(model
     # The effective sample size of an AR(1) series is n (1 - a) / (1 + a).
     n_eff = 2 * n * (1 - a) / (1 + a)
     assert abs(e.std() / 2.0 - 1.0) < 4.5 / math.sqrt(2 * n_eff)
+
+
+def test_a_masthead_anemometer_reads_more_wind_and_the_estimate_is_the_same_true_wind(model):
+    tables = {**_ZERO_TABLES, "anemometer": {**_ZERO_TABLES["anemometer"], "height": 17.0}}
+    spec = SensingSpec(preset="realistic", **tables)
+    s = Sensors(spec, model, np.random.default_rng(0), DT)
+    x = np.array([0.0, 0.0, 0.2, 0.5, 3.0, 0.1, 0.0, 0.0])
+    w = np.array([6.0, 2.9])
+    for k in range(5):
+        obs = s.observe(k * DT, x, np.zeros(2), w)
+    at_sail = Sensors(SensingSpec(), model, np.random.default_rng(0), DT).observe(
+        0.0, x, np.zeros(2), w)
+    assert obs.wind_apparent_measured[0] > at_sail.wind_apparent_measured[0]
+    assert obs.wind_est == pytest.approx(w, abs=1e-9)

@@ -10,10 +10,11 @@ Measurement models (``z`` a standard normal, one per channel and step)
     correlation time ``gnss.correlation_time``; white if 0), started stationary; attitude
     ``[phi + sd z, psi + bias + sd z]``; gyro ``[p + sd z, r + sd z]``; speed
     ``[u + sd z, v + sd z]``; anemometer, on the model's apparent wind ``(S, a)`` at the
-    sail's centre of effort: ``max(0, S + bias + hypot(sd, fraction S) z)`` and
-    ``a + bias + sd z``. Each channel is then sampled, held and delayed
-    (:mod:`sailnav.sensing.channel`) and the estimator (:mod:`sailnav.sensing.estimator`)
-    turns the readings into the state and the true-wind estimate.
+    sail's centre of effort (or at the masthead ``anemometer.height`` gives):
+    ``max(0, S + bias + hypot(sd, fraction S) z)`` and ``a + bias + sd z``. Each channel is
+    then sampled, held and delayed (:mod:`sailnav.sensing.channel`) and the estimator
+    (:mod:`sailnav.sensing.estimator`, :mod:`sailnav.sensing.ekf`) turns the readings into
+    the state and the true-wind estimate.
 
 Randomness
     Only from the generator passed in. Unless the sensing is perfect, every step draws
@@ -38,7 +39,7 @@ from sailnav.sensing.channel import Channel, Reading, Timing, steps, timing
 from sailnav.sensing.ekf import ExtendedKalmanFilter
 from sailnav.sensing.estimator import StateEstimator, WindFilter, gain
 from sailnav.sensing.spec import SensingSpec
-from sailnav.sensing.triangle import WindTriangle
+from sailnav.sensing.triangle import WindTriangle, at_sensor
 
 __all__ = ["DRAWS_PER_STEP", "Observation", "Sensors"]
 
@@ -104,11 +105,12 @@ class Sensors:
         self.perfect = spec.is_perfect
         self.dt = float(dt_control)
         self.rng = rng
-        self.plant_triangle = WindTriangle(model)
+        s = self.spec
+        height = s.anemometer.height
+        self.plant_triangle = WindTriangle(at_sensor(model, height))
         est_model = model if estimator_model is None else estimator_model
         self.triangle = (self.plant_triangle if estimator_model is None
-                         else WindTriangle(est_model))
-        s = self.spec
+                         else WindTriangle(at_sensor(est_model, height)))
         self.timings: dict[str, Timing] = {
             name: timing(getattr(s, name).rate_hz, getattr(s, name).delay, self.dt)
             for name in _CHANNELS}

@@ -33,6 +33,7 @@ the sub-tables override it one by one::
     speed_bias = 0.0            # m/s
     angle_sd_deg = 2.5
     angle_bias_deg = 1.0
+    height = "sail"             # or m above the waterline (a masthead unit, at the mast)
 
     [sensing.estimator]
     kind = "complementary"         # or "ekf" (extended Kalman filter on the yacht model)
@@ -56,6 +57,7 @@ from sailnav.errors import validate_mapping
 __all__ = [
     "MAX_ANGLE_DEG",
     "MAX_DELAY",
+    "MAX_HEIGHT",
     "MAX_POSITION_SD",
     "MAX_RATE_HZ",
     "MAX_RATE_SD_DEG_S",
@@ -90,6 +92,8 @@ MAX_SPEED_SD = 5.0
 """Largest speed noise or bias (m/s): surge, sway, apparent wind speed."""
 MAX_FRACTION = 1.0
 """Largest noise fraction of the apparent wind speed."""
+MAX_HEIGHT = 100.0
+"""Largest anemometer height above the waterline (m)."""
 MAX_TIME_CONSTANT = 600.0
 """Largest filter time constant or window (s)."""
 
@@ -166,6 +170,9 @@ class AnemometerSpec(_Strict):
     angle_sd_deg: AngleSd | None = Field(None, description="angle noise, deg, 1-sigma")
     angle_bias_deg: AngleBias | None = Field(
         None, description="angle bias (alignment, residual upwash), deg")
+    height: Literal["sail"] | Annotated[float, Field(gt=0.0, le=MAX_HEIGHT)] | None = Field(
+        None, description='"sail" (at the sail\'s centre of effort) or the height of a '
+                          f"masthead unit above the waterline, m, in (0, {MAX_HEIGHT:g}]")
     rate_hz: Rate | None = Field(None, description=_RATE_DOC)
     delay: Delay | None = Field(None, description=_DELAY_DOC)
 
@@ -224,8 +231,8 @@ _PERFECT = SensingSpec.model_construct(
     gyro=GyroSpec(roll_rate_sd_deg_s=0.0, yaw_rate_sd_deg_s=0.0, rate_hz="control", delay=0.0),
     speed=SpeedSpec(surge_sd=0.0, sway_sd=0.0, rate_hz="control", delay=0.0),
     anemometer=AnemometerSpec(speed_sd=0.0, speed_sd_fraction=0.0, speed_bias=0.0,
-                              angle_sd_deg=0.0, angle_bias_deg=0.0, rate_hz="control",
-                              delay=0.0),
+                              angle_sd_deg=0.0, angle_bias_deg=0.0, height="sail",
+                              rate_hz="control", delay=0.0),
     estimator=EstimatorSpec(kind="complementary", position_time_constant=0.0, wind_window=0.0,
                             wind_filter="mean"),
 )
@@ -239,7 +246,8 @@ _REALISTIC = SensingSpec.model_construct(
     gyro=GyroSpec(roll_rate_sd_deg_s=0.3, yaw_rate_sd_deg_s=0.3, rate_hz=10.0, delay=0.05),
     speed=SpeedSpec(surge_sd=0.1, sway_sd=0.1, rate_hz=4.0, delay=0.2),
     anemometer=AnemometerSpec(speed_sd=0.1, speed_sd_fraction=0.03, speed_bias=0.0,
-                              angle_sd_deg=2.5, angle_bias_deg=1.0, rate_hz=10.0, delay=0.25),
+                              angle_sd_deg=2.5, angle_bias_deg=1.0, height="sail",
+                              rate_hz=10.0, delay=0.25),
     estimator=EstimatorSpec(kind="complementary", position_time_constant=2.0,
                             wind_window=10.0, wind_filter="linear"),
 )

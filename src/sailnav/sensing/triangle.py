@@ -5,7 +5,9 @@ Forward: the apparent wind is read from the one yacht model (``YachtModel.expr``
 effort ``(x_s, y_s, z_s)`` (the boat file's ``sail.position``), the true wind scaled by the
 model's ``wind_profile`` factor ``k(phi)`` at the heeled height of that point, minus the
 velocity of that point (surge, sway, and the lever arms of roll and yaw rates), resolved in
-the heeled body frame. ``aw_angle = atan2(v_awv, -v_awu)`` is 0 for a head wind.
+the heeled body frame. ``aw_angle = atan2(v_awv, -v_awu)`` is 0 for a head wind. A masthead
+sensor reads the same outputs of the model with that point moved to the masthead
+(:func:`at_sensor`).
 
 Inverse: given a measured apparent wind ``(S, a)`` at that point and the boat's motion
 ``(phi, psi, u, v, p, r)``, the true wind follows in closed form::
@@ -26,7 +28,27 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-__all__ = ["WindTriangle", "to_polar"]
+__all__ = ["WindTriangle", "at_sensor", "to_polar"]
+
+
+def at_sensor(model: object, height: float | str = "sail") -> object:
+    """The model whose apparent-wind outputs are the wind at the anemometer.
+
+    ``"sail"``: the model itself (the sensor at the sail's centre of effort). A height
+    ``h`` (m above the waterline): the same boat and options with the sail's centre of
+    effort moved to the masthead ``(x_m, 0, -h)`` (``x_m`` the boat file's mast position),
+    so that ``aw_speed``, ``aw_angle`` and ``wind_profile`` are those at the masthead. Only
+    those outputs of the moved model are read.
+    """
+    if height == "sail":
+        return model
+    from sailnav.model.yacht import YachtModel
+
+    boat = model.boat  # type: ignore[attr-defined]
+    sail = boat.sail.model_copy(update={"position": [float(boat.sail.x_m), 0.0,
+                                                     -float(height)]})
+    return YachtModel(boat.model_copy(update={"sail": sail}),
+                      model.options)  # type: ignore[attr-defined]
 
 
 class WindTriangle:

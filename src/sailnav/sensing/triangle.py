@@ -28,6 +28,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from sailnav.model.yacht import YachtModel
+
 __all__ = ["WindTriangle", "at_sensor", "to_polar"]
 
 
@@ -42,8 +44,6 @@ def at_sensor(model: object, height: float | str = "sail") -> object:
     """
     if height == "sail":
         return model
-    from sailnav.model.yacht import YachtModel
-
     boat = model.boat  # type: ignore[attr-defined]
     sail = boat.sail.model_copy(update={"position": [float(boat.sail.x_m), 0.0,
                                                      -float(height)]})

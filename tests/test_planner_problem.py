@@ -101,7 +101,7 @@ dtheta = 0.05
     bad = tmp_path / "bad.toml"
     bad.write_text("[planner]\ntarget_radius = 2.0\nr_max = 40.0\ntack_time = 5.0\n"
                    "tack_tme = 3\n[planner.grid]\ndr = 0.5\ndtheta = 0.05\n")
-    with pytest.raises(ConfigError, match=r"bad\.toml: key 'tack_tme': unknown key"):
+    with pytest.raises(ConfigError, match=r"bad\.toml \[planner\]: key 'tack_tme': unknown key"):
         PlannerProblem.from_toml(bad)
 
 

@@ -47,7 +47,8 @@ def test_drawn_factors_reproduce_are_shared_by_controllers_and_change_the_plant(
     np.testing.assert_array_equal(a.data.u.values, b.data.u.values)
     # the controller keeps the nominal boat, the plant does not: same inputs at t = 0, other
     # speeds after
-    assert not np.array_equal(a.data.u.values, run(sc.with_changes(plant={"perturb": {"hull_resistance": 1.0}}), 3).data.u.values)
+    same = sc.with_changes(plant={"perturb": {"hull_resistance": 1.0}})
+    assert not np.array_equal(a.data.u.values, run(same, 3).data.u.values)
 
 
 def test_a_non_physical_perturbation_is_refused_at_load_naming_the_key(tmp_path):

@@ -40,6 +40,7 @@ class Recorder:
         self.families = tuple(families)
         self.t = np.zeros(n_steps)
         self.x = np.zeros((n_steps, 8))
+        self.x_est = np.zeros((n_steps, 8))
         self.u = np.zeros((n_steps, 2))
         self.wind = np.zeros((n_steps, 2))
         self.wind_meas = np.zeros((n_steps, 2))
@@ -57,14 +58,17 @@ class Recorder:
 
     def add(self, t: float, x: np.ndarray, u: np.ndarray, wind: np.ndarray,
             wind_meas: np.ndarray, ref: np.ndarray, info: StepInfo,
-            step_time: float = float("nan"), leg: int = 0) -> None:
+            step_time: float = float("nan"), leg: int = 0,
+            x_est: np.ndarray | None = None) -> None:
         """Record one control step.
 
-        ``step_time``: the whole step as the loop timed it; ``leg``: the mission leg sailed.
+        ``step_time``: the whole step as the loop timed it; ``leg``: the mission leg sailed;
+        ``x_est``: the state the controller was given (default: the true state).
         """
         k = self.n
         self.t[k] = t
         self.x[k] = x
+        self.x_est[k] = x if x_est is None else x_est
         self.u[k] = np.asarray(u, dtype=float)[:2]
         self.wind[k] = wind
         self.wind_meas[k] = wind_meas
@@ -87,5 +91,6 @@ class Recorder:
         """The recorded rows (only the steps taken), by name."""
         n = self.n
         return {k: getattr(self, k)[:n] for k in (
-            "t", "x", "u", "wind", "wind_meas", "ref", "solve_time", "iterations", "success",
-            "fallback", "max_slack", "cost", "step_time", "leg", "pred_margin_min", "predicted")}
+            "t", "x", "x_est", "u", "wind", "wind_meas", "ref", "solve_time", "iterations",
+            "success", "fallback", "max_slack", "cost", "step_time", "leg", "pred_margin_min",
+            "predicted")}

@@ -2,7 +2,8 @@
 
 :func:`run` is a pure function of ``(scenario, seed)``: every random number comes from
 generators spawned from ``numpy.random.SeedSequence(seed)``: the environment (wind, then
-waves), the measurement noise, the plant's perturbation factors, in that order; the same
+waves), the measurement noise, the plant's perturbation factors and the sensors' noise, in
+that order; the same
 pair gives bit-identical results, and paired controllers (same seed) meet the same wind and
 the same boat. Expensive, deterministic
 pieces (the model, its polar, the planner's value function, the NMPC solver) are built once
@@ -29,6 +30,7 @@ from sailnav.loop.references import (
 )
 from sailnav.model.vpp import steady_sailing_state
 from sailnav.planner import OnlinePlanner, rollout, tack_from_heading
+from sailnav.sensing import Sensors
 from sailnav.sim.simulate import Limits, Plant, Status
 from sailnav.study import cache
 from sailnav.study.result import RunResult
@@ -152,11 +154,14 @@ def run(scenario: Scenario, seed: int | None = None, *,
     """
     sc = scenario
     seed = check_seed(sc.seed if seed is None else seed, sc.source)
-    env_rng, noise_rng, plant_rng = (np.random.default_rng(s)
-                                     for s in np.random.SeedSequence(seed).spawn(3))
+    env_rng, noise_rng, plant_rng, sensor_rng = (
+        np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4))
     env = Environment.realise(sc, env_rng)
     model, plant_info = cache.plant(sc, plant_rng)
+    nominal = cache.nominal_model(sc)
     controller = cache.controller(sc)
+    sensors = Sensors(sc.sensing, model, sensor_rng, sc.sim.dt_control,
+                      estimator_model=nominal if nominal is not model else None)
     controller.reset()
     legs = Legs(sc, env, controller.horizon)
     meter = WindMeter(sc.measurement.wind_speed_noise,
@@ -169,21 +174,25 @@ def run(scenario: Scenario, seed: int | None = None, *,
     n_h = controller.horizon
     rec = Recorder(n_steps, n_h, controller.families)
     x = initial_state(sc, model, env.w0)
+    u = np.zeros(2)
     status, message, t = Status.COMPLETED, "", 0.0
     wall0 = time.perf_counter()
     for k in range(n_steps):
         t = k * dtc
         step0 = time.perf_counter()
         w_true = plant.wind_at(t)[0]
-        w_meas = meter.measure(w_true)
-        ref = legs.provider.at(t, x[:2], x[3], w_meas)
+        obs = sensors.observe(t, x, u, w_true)
+        x_est = obs.x_est
+        w_meas = meter.measure(obs.wind_est)
+        ref = legs.provider.at(t, x_est[:2], x_est[3], w_meas)
         forecast = None
         if controller.wants_forecast:
             f = env.wind.forecast(t, t + dtc * np.arange(n_h))
             forecast = np.column_stack([np.ravel(f.speed), np.ravel(f.direction_to)])
-        u, info = controller.step(x, t, ref, w_meas, forecast)
+        u, info = controller.step(x_est, t, ref, w_meas, forecast)
+        u = np.asarray(u, dtype=float)
         rec.add(t, x, u, w_true, w_meas, ref.sample([t])[0], info,
-                step_time=time.perf_counter() - step0, leg=legs.index)
+                step_time=time.perf_counter() - step0, leg=legs.index, x_est=x_est)
         x, st, msg, t_stop = plant.advance(x, u, t, dtc)
         if progress is not None:
             progress(k + 1, n_steps)

@@ -236,6 +236,10 @@ class RunResult:
             max_slack=("time", pad(records["max_slack"])),
             cost=("time", pad(records["cost"])),
         )
+        if "x_est" in records and n:
+            est = np.asarray(records["x_est"], dtype=float).reshape(n, 8)
+            for i, name in enumerate(STATE_NAMES):
+                data[f"est_{name}"] = ("time", pad(est[:, i]))
         for j, name in enumerate(MARGIN_NAMES):
             data[f"margin_{name}"] = ("time", margins[:, j])
             data[f"pred_margin_{name}"] = ("time", pad(pred_margins[:, j] if n else []))

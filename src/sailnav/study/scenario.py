@@ -20,6 +20,7 @@ from sailnav.errors import ConfigError, load_toml, validate_mapping
 from sailnav.io.names import SafeName
 from sailnav.model.options import ModelOptionsSpec
 from sailnav.model.perturb import PerturbSpec
+from sailnav.sensing import SensingSpec
 from sailnav.wind.spec import WaveSpec, WindSpec
 
 __all__ = [
@@ -258,6 +259,7 @@ class Scenario(_Strict):
     controller: ControllerSpec = ControllerSpec()
     sim: SimSpec = SimSpec()
     measurement: MeasurementSpec = MeasurementSpec()
+    sensing: SensingSpec = SensingSpec()
     paper: PaperFigures = PaperFigures()
     source: str = Field(default="<memory>", exclude=True)
 
@@ -316,6 +318,11 @@ class Scenario(_Strict):
     @model_validator(mode="after")
     def _check(self) -> Scenario:
         self._check_legs()
+        m = self.measurement
+        if (m.wind_speed_noise or m.wind_direction_noise_deg) and not self.sensing.is_perfect:
+            raise ValueError("measurement: wind noise on the true wind applies with perfect "
+                             "sensing only; with [sensing] the anemometer's noise is set in "
+                             "sensing.anemometer")
         ratio = self.sim.dt_control / self.sim.dt
         if abs(ratio - round(ratio)) > 1e-9:
             raise ValueError(f"sim.dt_control ({self.sim.dt_control}) must be a whole multiple "

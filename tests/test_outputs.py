@@ -328,3 +328,18 @@ def test_nmpc_horizon_is_bounded(tmp_path):
     p = _scenario_file(tmp_path, "[controller.nmpc]", "[controller.nmpc]\nhorizon = 200")
     with pytest.raises(ConfigError, match="horizon"):
         load_scenario(p)
+
+
+def test_demo_verdict_says_which_controller_did_better():
+    from sailnav.study.commands import verdict
+
+    aware = {"arrived": 1.0, "arrival_time": 40.0, "min_distance": 0.8, "final_distance": 9.7,
+             "time_low_controllability": 0.0, "fallbacks": 0}
+    base = {"arrived": 0.0, "arrival_time": float("nan"), "min_distance": 3.0,
+            "final_distance": 8.2, "time_low_controllability": 0.0, "fallbacks": 2}
+    lines = "\n".join(verdict(aware, base))
+    assert "only the aware controller arrived" in lines
+    assert "closest approach: aware better" in lines
+    assert "distance at the end: baseline better" in lines
+    assert "|AWA| < 30 deg: the same" in lines
+    assert "time to arrival: not comparable" in lines

@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+from sailnav.cliargs import number_arg, seed_arg
+
 __all__ = ["analyze_main"]
 
 
@@ -22,13 +24,16 @@ def _parser() -> argparse.ArgumentParser:
                    help="write the Markdown report to this file instead of printing it")
     p.add_argument("--latex", default=None, metavar="FILE",
                    help="also write the report as a standalone LaTeX document")
-    p.add_argument("--speed-range", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+    p.add_argument("--speed-range", type=number_arg(0.0, 30.0), nargs=2, default=None,
+                   metavar=("LO", "HI"),
                    help="hull speeds (m/s) of the cubic F_rh fit (default 0 4)")
-    p.add_argument("--eps-v", type=float, default=None, help="sway margin eps_v (m/s)")
-    p.add_argument("--eps-r", type=float, default=None, help="yaw-rate margin eps_r (rad/s)")
-    p.add_argument("--kappa-scale", type=float, default=None,
-                   help="s0 of kappa(s) = s+^2 / (s+^2 + s0^2), N")
-    p.add_argument("--seed", type=int, default=0,
+    p.add_argument("--eps-v", type=number_arg(0.0, 1.0, lo_open=True), default=None,
+                   help="sway margin eps_v (m/s), in (0, 1]")
+    p.add_argument("--eps-r", type=number_arg(0.0, 1.0, lo_open=True), default=None,
+                   help="yaw-rate margin eps_r (rad/s), in (0, 1]")
+    p.add_argument("--kappa-scale", type=number_arg(0.0, 1.0e6, lo_open=True), default=None,
+                   help="s0 of kappa(s) = s+^2 / (s+^2 + s0^2), N, in (0, 1e6]")
+    p.add_argument("--seed", type=seed_arg(), default=0,
                    help="seed of the numeric sample states, 0 to 2**63 - 1")
     return p
 
@@ -56,10 +61,6 @@ def analyze_main(argv: list[str] | None = None) -> int:
     from sailnav.model.params import load_boat
     from sailnav.model.yacht import YachtModel
 
-    if not 0 <= args.seed <= 2**63 - 1:
-        print(f"sailnav analyze: error: --seed {args.seed}: give 0 to 2**63 - 1",
-              file=sys.stderr)
-        return int(ExitCode.BAD_INPUT)
     try:
         for opt, target in (("--output", args.output), ("--latex", args.latex)):
             if target:

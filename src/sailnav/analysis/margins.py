@@ -100,10 +100,10 @@ class MarginSettings:
     scales: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for k in ("eps_v", "eps_r", "kappa_scale"):
+        for k, hi in (("eps_v", 1.0), ("eps_r", 1.0), ("kappa_scale", 1.0e6)):
             v = getattr(self, k)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"MarginSettings.{k} must be finite and > 0, got {v}")
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= hi):
+                raise ValueError(f"MarginSettings.{k} must be in (0, {hi:g}], got {v}")
         lo, hi = self.speed_range
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi <= 30):
             raise ValueError("MarginSettings.speed_range must satisfy 0 <= lo < hi <= 30 m/s, "

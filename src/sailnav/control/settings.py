@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+from pydantic import Field, ValidationInfo, field_validator
 
 from sailnav.errors import ConfigError, validate_mapping
+from sailnav.schema import Strict, bounded
 
 __all__ = ["MAX_ITER", "QPSOLS", "SOLVERS", "ConstraintSettings", "NMPCSettings", "Weights",
            "parse_nmpc_settings"]
@@ -31,24 +32,19 @@ MAX_ITER = {"sqpmethod": 10, "rti": 10, "ipopt": 50, "fatrop": 50}
 """Default iteration caps: an SQP iteration is expensive and converges in 1-3 from the
 shifted warm start; the interior-point solvers take many cheap ones."""
 
-NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-Weight = Annotated[float, Field(ge=0, le=1e6, allow_inf_nan=False)]
+Weight = bounded(0.0, 1e6)
 """A cost weight: 0 to 1e6 (beyond that the NLP's scaling breaks down)."""
-Tol = Annotated[float, Field(gt=0, le=1.0, allow_inf_nan=False)]
+Tol = bounded(0.0, 1.0, lo_open=True)
 
 
 def _upto(hi: float, gt: bool = False) -> object:
-    return Annotated[float, Field(**({"gt": 0} if gt else {"ge": 0}), le=hi,
-                                  allow_inf_nan=False)]
+    return bounded(0.0, hi, lo_open=gt)
 Family = Literal["sway", "yaw_rate", "roll", "surge"]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-class Weights(_Strict):
+class Weights(Strict):
     """Diagonal tracking and input weights (the paper's Q and R).
 
     Position errors in m, heading error in rad, speed error in m/s; inputs in rad. The sheet
@@ -67,7 +63,7 @@ class Weights(_Strict):
     terminal: Weight = 5.0
 
 
-class ConstraintSettings(_Strict):
+class ConstraintSettings(Strict):
     """The controllability constraints of the paper's eq 20.
 
     Parameters
@@ -149,7 +145,7 @@ MAX_HORIZON = 50
 default 10; horizons near 200 took minutes); 50 steps is 10 s ahead at the paper's 0.2 s."""
 
 
-class NMPCSettings(_Strict):
+class NMPCSettings(Strict):
     """Everything that defines one NMPC (data, not code).
 
     Parameters

@@ -16,13 +16,7 @@ import numpy as np
 from sailnav.control.base import ReferenceWindow
 from sailnav.planner import OnlinePlanner
 
-__all__ = ["OnlineReference", "ReferenceProvider", "RolloutReference", "window_of"]
-
-
-def window_of(ref: object) -> ReferenceWindow:
-    """The :class:`ReferenceWindow` of a planner reference (``t, x, y, psi, speed``)."""
-    return ReferenceWindow(ref.t, np.column_stack([ref.x, ref.y, ref.psi, ref.speed]),
-                           switching=ref.switching)
+__all__ = ["OnlineReference", "ReferenceProvider", "RolloutReference"]
 
 
 class ReferenceProvider(Protocol):
@@ -73,4 +67,4 @@ class OnlineReference:
     def at(self, t: float, position: np.ndarray, heading: float,
            wind: np.ndarray) -> ReferenceWindow:
         """The reference to track from time ``t``."""
-        return window_of(self.planner.step(t, position, wind[0], wind[1], heading=heading))
+        return self.planner.step(t, position, wind[0], wind[1], heading=heading)

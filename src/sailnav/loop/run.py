@@ -26,7 +26,6 @@ from sailnav.loop.references import (
     OnlineReference,
     ReferenceProvider,
     RolloutReference,
-    window_of,
 )
 from sailnav.model.vpp import steady_sailing_state
 from sailnav.planner import OnlinePlanner, rollout, tack_from_heading
@@ -104,7 +103,7 @@ class Legs:
             if self.index > 0:
                 online.reset(tack)
             return OnlineReference(online)
-        return RolloutReference(window_of(nominal), sc.planner.timing, dtc)
+        return RolloutReference(nominal, sc.planner.timing, dtc)
 
     def arrive(self, t: float, x: np.ndarray, wind: np.ndarray) -> str | None:
         """Record an arrival at ``t`` if ``x`` is inside the current goal; the action taken.

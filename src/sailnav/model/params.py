@@ -14,8 +14,6 @@ from typing import Annotated
 
 import numpy as np
 from pydantic import (
-    BaseModel,
-    ConfigDict,
     Field,
     ValidationInfo,
     field_validator,
@@ -24,6 +22,7 @@ from pydantic import (
 
 from sailnav.errors import ConfigError, load_toml, validate_mapping
 from sailnav.model.options import ModelOptions, ModelOptionsSpec
+from sailnav.schema import Strict, bounded
 
 __all__ = [
     "DEFAULT_BOAT",
@@ -39,11 +38,7 @@ __all__ = [
 ]
 
 
-def _range(lo: float, hi: float, *, lo_open: bool = False) -> type[float]:
-    """A finite float in ``[lo, hi]`` (``(lo, hi]`` if ``lo_open``)."""
-    if lo_open:
-        return Annotated[float, Field(gt=lo, le=hi, allow_inf_nan=False)]  # type: ignore
-    return Annotated[float, Field(ge=lo, le=hi, allow_inf_nan=False)]  # type: ignore
+_range = bounded
 
 
 MAX_MASS = 1.0e7
@@ -71,11 +66,9 @@ def _table(item: type[float]) -> type[list[float]]:
     return Annotated[list[item], Field(min_length=3, max_length=MAX_TABLE)]  # type: ignore
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-class RigidBody(_Strict):
+class RigidBody(Strict):
     """Rigid-body mass and inertia (kg, kg m^2)."""
 
     m: _range(0.0, MAX_MASS, lo_open=True)
@@ -84,7 +77,7 @@ class RigidBody(_Strict):
     Ixz: _range(-MAX_INERTIA, MAX_INERTIA)
 
 
-class AddedMass(_Strict):
+class AddedMass(Strict):
     """Hydrodynamic derivatives (SNAME notation): diagonal terms must be negative."""
 
     X_udot: _range(-MAX_MASS, 0.0)
@@ -96,7 +89,7 @@ class AddedMass(_Strict):
     K_rdot: _range(-MAX_INERTIA, MAX_INERTIA)
 
 
-class Environment(_Strict):
+class Environment(Strict):
     """Fluid densities and the log wind profile."""
 
     rho_air: _range(0.5, 2.0)
@@ -117,7 +110,7 @@ class Environment(_Strict):
         return h1
 
 
-class FoilTable(_Strict):
+class FoilTable(Strict):
     """Lift and drag coefficients over angle of attack (degrees).
 
     The sail table spans [0, 180] deg (C_L odd, C_D even); the rudder and keel tables span
@@ -183,7 +176,7 @@ class RudderParams(FinParams):
     max_angle_deg: _range(0.0, 90.0, lo_open=True)
 
 
-class HullParams(_Strict):
+class HullParams(Strict):
     """Hull position and resistance table (kN over m/s)."""
 
     position: Vec3
@@ -201,21 +194,21 @@ class HullParams(_Strict):
         return self
 
 
-class Damping(_Strict):
+class Damping(Strict):
     """Quadratic roll and yaw damping coefficients."""
 
     roll: _range(0.0, 1.0e9)
     yaw: _range(0.0, 1.0e9)
 
 
-class Righting(_Strict):
+class Righting(Strict):
     """Righting moment a phi_deg^2 + b phi_deg (phi in degrees)."""
 
     a: Real
     b: Pos
 
 
-class MovingMass(_Strict):
+class MovingMass(Strict):
     """Moving-mass actuator (optional third input y_w in [-1, 1])."""
 
     weight: _range(0.0, 1.0e8)
@@ -223,7 +216,7 @@ class MovingMass(_Strict):
     x: Coord
 
 
-class BoatParams(_Strict):
+class BoatParams(Strict):
     """A complete, validated boat parameter set (see the shipped 12 m yacht file)."""
 
     name: Annotated[str, Field(min_length=1, max_length=200)]

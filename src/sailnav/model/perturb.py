@@ -33,8 +33,6 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import (
-    BaseModel,
-    ConfigDict,
     Discriminator,
     Field,
     Tag,
@@ -45,6 +43,7 @@ from scipy.special import ndtr, ndtri
 
 from sailnav.errors import ConfigError, validate_mapping
 from sailnav.model.params import BoatParams
+from sailnav.schema import Strict
 
 __all__ = [
     "MASS_MATRIX_KEYS",
@@ -103,11 +102,9 @@ _Factor = Annotated[float, Field(ge=MIN_FACTOR, le=MAX_FACTOR, allow_inf_nan=Fal
                                  strict=True)]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-class UniformFactor(_Strict):
+class UniformFactor(Strict):
     """A factor uniform on ``[1 - half_width, 1 + half_width]``."""
 
     dist: Literal["uniform"]
@@ -122,7 +119,7 @@ class UniformFactor(_Strict):
         return 1.0 + self.half_width * (2.0 * u - 1.0)
 
 
-class NormalFactor(_Strict):
+class NormalFactor(Strict):
     """A factor ``1 + sd Z``, ``Z`` standard normal cut at ``+-truncate``."""
 
     dist: Literal["normal"]
@@ -170,7 +167,7 @@ _Entry = Annotated[
                                        'half_width = h} or {dist = "normal", sd = s}')]
 
 
-class PerturbSpec(_Strict):
+class PerturbSpec(Strict):
     """The ``[plant.perturb]`` table: one optional factor per key of :data:`PERTURB_KEYS`.
 
     Each value is a fixed factor in [0.01, 10], ``{dist = "uniform", half_width = h}``
@@ -258,11 +255,11 @@ class PerturbSpec(_Strict):
                     key=f"plant.perturb.{mm[0]}") from None
 
 
-class _PerturbOnly(_Strict):
+class _PerturbOnly(Strict):
     perturb: PerturbSpec
 
 
-class _PlantOnly(_Strict):
+class _PlantOnly(Strict):
     plant: _PerturbOnly
 
 

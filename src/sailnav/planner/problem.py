@@ -26,9 +26,10 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from pydantic import BaseModel, Field, ValidationInfo, field_validator, model_validator
 
 from sailnav.errors import ConfigError, load_toml, validate_mapping
+from sailnav.schema import Strict
 
 __all__ = ["BYTES_PER_NODE", "DEFAULT_MAX_MEMORY_MB", "GIVEN_POLAR", "MAX_CONTROLS",
            "MAX_DRIFT", "MAX_LENGTH", "MAX_TIME", "MAX_VOLATILITY", "PUBLISHED_SCHEME",
@@ -69,8 +70,6 @@ GIVEN_POLAR = "given"
 """``polar.source`` of a problem whose polar is passed to ``solve(polar=...)``."""
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 def estimate_grid(target_radius: float, r_max: float, dr: float, dtheta: float
@@ -84,7 +83,7 @@ def estimate_grid(target_radius: float, r_max: float, dr: float, dtheta: float
     return n_r, n_theta, n_r * n_theta * 2 * BYTES_PER_NODE / 1.0e6
 
 
-class PolarSettings(_Strict):
+class PolarSettings(Strict):
     """Where the boat speeds come from."""
 
     source: str = Field("sun_odyssey_40_8kn", description="path of a .pol file, the name "
@@ -100,7 +99,7 @@ class PolarSettings(_Strict):
                                     "reference problem uses 0.05)")
 
 
-class GridSettings(_Strict):
+class GridSettings(Strict):
     """Discretisation of the state and of the controls."""
 
     dr: float = Field(gt=0.0, le=MAX_LENGTH, description="row spacing (m); at most "
@@ -119,7 +118,7 @@ class GridSettings(_Strict):
         return self
 
 
-class SolverSettings(_Strict):
+class SolverSettings(Strict):
     """Iteration of the discrete dynamic programming equations."""
 
     step: Literal["rowwise", "standard"] = Field("rowwise", description="semi-Lagrangian "
@@ -153,7 +152,7 @@ class SolverSettings(_Strict):
         return self
 
 
-class PlannerProblem(_Strict):
+class PlannerProblem(Strict):
     """A minimum-expected-time sailing problem in relative coordinates ``(r, theta, tack)``.
 
     The target is the disc ``r <= target_radius``; the domain ends at ``r_max`` (a move that

@@ -28,12 +28,13 @@ Speeds are those of the planner's controls (the polar the plan was solved with).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numba import njit
 
+from sailnav.control.base import ReferenceWindow
 from sailnav.errors import ConfigError
 from sailnav.planner.lookup import policy_at, rule_code
 from sailnav.wind.base import Wind, wrap_pi
@@ -205,36 +206,51 @@ def _run(x, y, q, gx, gy, dt, beta_from, sw_k, sw_n, z_from, z_to, z_prev, ctrl,
 
 
 @dataclass(frozen=True)
-class Reference:
+class Reference(ReferenceWindow):
     """A reference trajectory ``X_d(t)`` in the NED frame on a uniform time grid.
+
+    It is the :class:`~sailnav.control.base.ReferenceWindow` the controllers track (rows
+    ``x, y, psi, speed``, headings unwrapped along time, tack-switch flags), with what the
+    planner knows besides.
 
     Attributes
     ----------
     t
         Times (s).
-    x, y
-        NED position (m, North and East).
-    psi
-        Heading (rad, clockwise from North, in ``[-pi, pi)``).
-    speed
-        Speed over the ground along ``psi`` (m/s).
+    values
+        Rows ``(x, y, psi, speed)``: NED position (m), heading (rad, unwrapped), speed over
+        the ground along ``psi`` (m/s).
+    switching
+        True during a tack switch.
     tack
         Tack in force (1: wind over port, 2: wind over starboard); during a switch the tack
         being left.
-    switching
-        True during a tack switch.
     arrival_time
         Time the point mass enters the target disc, ``nan`` if it does not within the span.
     """
 
-    t: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-    psi: np.ndarray
-    speed: np.ndarray
-    tack: np.ndarray
-    switching: np.ndarray
-    arrival_time: float
+    tack: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int8))
+    arrival_time: float = float("nan")
+
+    @property
+    def x(self) -> np.ndarray:
+        """North position (m)."""
+        return self.values[:, 0]
+
+    @property
+    def y(self) -> np.ndarray:
+        """East position (m)."""
+        return self.values[:, 1]
+
+    @property
+    def psi(self) -> np.ndarray:
+        """Heading (rad, clockwise from North, in ``[-pi, pi)``)."""
+        return wrap_pi(self.values[:, 2])
+
+    @property
+    def speed(self) -> np.ndarray:
+        """Speed over the ground along ``psi`` (m/s)."""
+        return self.values[:, 3]
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -290,9 +306,8 @@ def _build(out: np.ndarray, t0: float, dt_int: float, n: int, frac: float, subst
         idx = np.append(idx, n)
         t = np.append(t, t0 + dt_int * idx[-2] + dt_int * substeps)
     sel = rows[idx]
-    return Reference(t=t, x=sel[:, 0].copy(), y=sel[:, 1].copy(), psi=sel[:, 2].copy(),
-                     speed=sel[:, 3].copy(), tack=sel[:, 4].astype(np.int8),
-                     switching=sel[:, 5] > 0.5, arrival_time=arrival)
+    return Reference(t=t, values=sel[:, :4], switching=sel[:, 5] > 0.5,
+                     tack=sel[:, 4].astype(np.int8), arrival_time=arrival)
 
 
 def rollout(plan: PlanResult, start: Any, goal: Any, wind: Wind, *, tack: int | None = None,

@@ -50,9 +50,10 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from sailnav.errors import validate_mapping
+from sailnav.schema import StrictNumbers
 
 __all__ = [
     "MAX_ANGLE_DEG",
@@ -111,16 +112,15 @@ _RATE_DOC = (f'sampling rate, Hz, in (0, {MAX_RATE_HZ:g}], or "control" (every c
 _DELAY_DOC = f"delay from the measurement to its use, s, in [0, {MAX_DELAY:g}]"
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, strict=True)
 
-    def _merged(self, base: _Strict) -> _Strict:
+class _Table(StrictNumbers):
+    def _merged(self, base: _Table) -> _Table:
         """``base`` with every key given here (not ``None``) replacing its value."""
         given = {k: v for k, v in self.model_dump().items() if v is not None}
         return base.model_copy(update=given)
 
 
-class GnssSpec(_Strict):
+class GnssSpec(_Table):
     """GNSS position: NED x and y with a first-order Gauss-Markov error."""
 
     sd: Annotated[float, Field(ge=0.0, le=MAX_POSITION_SD)] | None = Field(
@@ -131,7 +131,7 @@ class GnssSpec(_Strict):
     delay: Delay | None = Field(None, description=_DELAY_DOC)
 
 
-class AttitudeSpec(_Strict):
+class AttitudeSpec(_Table):
     """Compass / attitude sensor: heading ``psi`` and heel ``phi``."""
 
     heading_sd_deg: AngleSd | None = Field(None, description="heading noise, deg, 1-sigma")
@@ -142,7 +142,7 @@ class AttitudeSpec(_Strict):
     delay: Delay | None = Field(None, description=_DELAY_DOC)
 
 
-class GyroSpec(_Strict):
+class GyroSpec(_Table):
     """Rate gyros: roll rate ``p`` and yaw rate ``r``."""
 
     roll_rate_sd_deg_s: RateSd | None = Field(None, description="roll rate noise, deg/s")
@@ -151,7 +151,7 @@ class GyroSpec(_Strict):
     delay: Delay | None = Field(None, description=_DELAY_DOC)
 
 
-class SpeedSpec(_Strict):
+class SpeedSpec(_Table):
     """Body speeds: surge ``u`` and sway ``v`` (m/s)."""
 
     surge_sd: SpeedSd | None = Field(None, description="surge speed noise, m/s, 1-sigma")
@@ -160,7 +160,7 @@ class SpeedSpec(_Strict):
     delay: Delay | None = Field(None, description=_DELAY_DOC)
 
 
-class AnemometerSpec(_Strict):
+class AnemometerSpec(_Table):
     """Apparent wind anemometer: speed (m/s) and angle (deg) of the model's apparent wind."""
 
     speed_sd: SpeedSd | None = Field(None, description="speed noise, m/s, 1-sigma")
@@ -177,7 +177,7 @@ class AnemometerSpec(_Strict):
     delay: Delay | None = Field(None, description=_DELAY_DOC)
 
 
-class EstimatorSpec(_Strict):
+class EstimatorSpec(_Table):
     """The estimator: the state filter and the true-wind averaging window."""
 
     kind: Literal["complementary", "ekf"] | None = Field(
@@ -193,7 +193,7 @@ class EstimatorSpec(_Strict):
                           "the window, read at its newest end)")
 
 
-class SensingSpec(_Strict):
+class SensingSpec(_Table):
     """The ``[sensing]`` table: a preset and the keys that override it.
 
     Use :meth:`resolved` for the values in force (every key filled from the preset).

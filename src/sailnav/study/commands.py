@@ -17,7 +17,7 @@ from sailnav.study.result import LOW_CONTROLLABILITY_DEG, RunResult, run_id_of
 from sailnav.study.scenario import Scenario, load_scenario
 
 __all__ = ["PAPER_CASES", "demo", "prepare", "reproduce", "run_one", "scenario_path",
-           "spread_seeds"]
+           "spread_seeds", "verdict"]
 
 MAX_SPREAD_SEEDS = 1000
 """Most seeds ``sailnav reproduce --seeds`` runs per case."""
@@ -243,12 +243,15 @@ def demo(out: str | Path = "out/demo", progress: bool = True) -> dict[str, RunRe
         res.save(out, overwrite=True, figures=True)
         results[kind] = res
         m = res.metrics
-        print(f"{kind:8s} ({label}): final point ({m['final_x']:.2f}, {m['final_y']:.2f}) m, "
-              f"final distance to the goal {m['final_distance']:.2f} m (closest "
-              f"{m['min_distance']:.2f} m), "
+        arrival = (f"arrived at {m['arrival_time']:.1f} s" if m["arrived"]
+                   else "did not arrive")
+        print(f"{kind:8s} ({label}): {arrival} (radius {s.goal.radius:g} m), final point "
+              f"({m['final_x']:.2f}, {m['final_y']:.2f}) m, final distance to the goal "
+              f"{m['final_distance']:.2f} m (closest {m['min_distance']:.2f} m), "
               f"{m['time_low_controllability']:.1f} s with |apparent wind angle| < "
-              f"{LOW_CONTROLLABILITY_DEG:.0f} deg, solve ms median {m['solve_ms_median']:.1f}, "
-              f"{m['fallbacks']} fallbacks ({time.perf_counter() - t0:.1f} s)", flush=True)
+              f"{LOW_CONTROLLABILITY_DEG:.0f} deg, step ms median {m['step_ms_median']:.1f} "
+              f"(solve {m['solve_ms_median']:.1f}), {m['fallbacks']} fallbacks "
+              f"({time.perf_counter() - t0:.1f} s)", flush=True)
     from sailnav.viz.run_plots import plot_comparison
 
     plot_comparison([results["baseline"], results["aware"]],
@@ -261,4 +264,40 @@ def demo(out: str | Path = "out/demo", progress: bool = True) -> dict[str, RunRe
           f"{_fmt(p.final_distance_baseline, 2)} m from the goal. Here: aware "
           f"{a['final_distance']:.2f} m vs baseline {b['final_distance']:.2f} m "
           f"(ratio {ratio:.1f}); figures in {out}/")
+    for line in verdict(a, b):
+        print(line)
     return results
+
+
+_VERDICT = (
+    # metric, label, lower is better, unit, tolerance for "the same"
+    ("arrived", "arrival", False, "", 0.5),
+    ("arrival_time", "time to arrival", True, " s", 0.05),
+    ("min_distance", "closest approach", True, " m", 0.05),
+    ("final_distance", "distance at the end", True, " m", 0.05),
+    ("time_low_controllability", "time with |AWA| < 30 deg", True, " s", 0.05),
+    ("fallbacks", "solver fallbacks", True, "", 0.5),
+)
+
+
+def verdict(aware: dict, baseline: dict) -> list[str]:
+    """One line per metric the demo prints: which controller did better, in plain words."""
+    out = []
+    for key, label, lower, unit, tol in _VERDICT:
+        a, b = float(aware[key]), float(baseline[key])
+        if key == "arrived":
+            word = {(1, 1): "both arrived", (0, 0): "neither arrived",
+                    (1, 0): "aware better: only the aware controller arrived",
+                    (0, 1): "baseline better: only the baseline arrived"}[(int(a), int(b))]
+            out.append(f"  {label}: {word}")
+            continue
+        if not (math.isfinite(a) and math.isfinite(b)):
+            out.append(f"  {label}: not comparable (aware {_fmt(a, 2)}{unit}, baseline "
+                       f"{_fmt(b, 2)}{unit})")
+            continue
+        if abs(a - b) <= tol:
+            word = "the same"
+        else:
+            word = "aware better" if (a < b) == lower else "baseline better"
+        out.append(f"  {label}: {word} (aware {a:.2f}{unit}, baseline {b:.2f}{unit})")
+    return out

@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from sailnav.cliargs import MAX_SEED
 from sailnav.control.settings import NMPCSettings
@@ -20,6 +20,7 @@ from sailnav.errors import ConfigError, load_toml, validate_mapping
 from sailnav.io.names import SafeName
 from sailnav.model.options import ModelOptionsSpec
 from sailnav.model.perturb import PerturbSpec
+from sailnav.schema import NonNeg, Real, Strict, bounded
 from sailnav.sensing import SensingSpec
 from sailnav.wind.spec import WaveSpec, WindSpec
 
@@ -48,20 +49,15 @@ CONTROLLER_KINDS = ("baseline", "aware", "los")
 """``baseline``: the paper's NMPC (eq 2); ``aware``: the controllability-aware NMPC (eq 20);
 ``los``: line-of-sight guidance (Jaulin & Le Bars)."""
 
-Real = Annotated[float, Field(allow_inf_nan=False)]
-Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 DOMAIN = 1.0e4
 """Half-width (m) of the square that holds start and goal: the plant's domain radius."""
-Coord = Annotated[float, Field(ge=-DOMAIN, le=DOMAIN, allow_inf_nan=False)]
-Angle = Annotated[float, Field(ge=-720.0, le=720.0, allow_inf_nan=False)]
+Coord = bounded(-DOMAIN, DOMAIN)
+Angle = bounded(-720.0, 720.0)
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-class StartSpec(_Strict):
+class StartSpec(Strict):
     """Initial state: NED position (m), heading (deg clockwise from North), surge (m/s).
 
     With ``steady = true`` the boat starts in the fastest steady sailing state of the model
@@ -84,7 +80,7 @@ ARRIVAL_ACTIONS = ("stop", "continue", "next")
 the ``next`` waypoint of a mission."""
 
 
-class GoalSpec(_Strict):
+class GoalSpec(Strict):
     """A goal or waypoint: NED position (m), arrival radius (m, also the planner's target).
 
     ``on_arrival``: see :data:`ARRIVAL_ACTIONS`. Default ``"stop"`` for a single goal and for
@@ -97,13 +93,13 @@ class GoalSpec(_Strict):
     on_arrival: Literal["stop", "continue", "next"] = "stop"
 
 
-class MissionSpec(_Strict):
+class MissionSpec(Strict):
     """A mission: waypoints taken in order, each leg planned for its own goal."""
 
     waypoints: Annotated[list[GoalSpec], Field(min_length=1, max_length=100)]
 
 
-class PlannerSpec(_Strict):
+class PlannerSpec(Strict):
     """The planner in physical units (see ``docs/planner.md``).
 
     ``drift`` and ``volatility`` default to the scenario wind's (``"wind"``) when it is a
@@ -155,7 +151,7 @@ class PlannerSpec(_Strict):
         return self
 
 
-class LOSSettings(_Strict):
+class LOSSettings(Strict):
     """Line-of-sight guidance (Jaulin & Le Bars 2012) parameters.
 
     ``corridor`` r (m), ``gamma_inf`` (deg), close-hauled angle ``zeta`` (deg), rudder gain
@@ -173,7 +169,7 @@ class LOSSettings(_Strict):
     lookahead: Annotated[float, Field(gt=0, le=600, allow_inf_nan=False)] = 5.0
 
 
-class ControllerSpec(_Strict):
+class ControllerSpec(Strict):
     """Which controller, and its settings."""
 
     kind: Literal["baseline", "aware", "los"] = "aware"
@@ -201,7 +197,7 @@ class ControllerSpec(_Strict):
         return v
 
 
-class SimSpec(_Strict):
+class SimSpec(Strict):
     """Plant simulation: internal RK4 step, control interval, limits."""
 
     dt: Annotated[float, Field(gt=0, le=0.2)] = 0.05
@@ -209,14 +205,14 @@ class SimSpec(_Strict):
     max_heel_deg: Annotated[float, Field(gt=0, le=90)] = 60.0
 
 
-class MeasurementSpec(_Strict):
+class MeasurementSpec(Strict):
     """The wind the controller measures: the true wind at the boat plus optional noise."""
 
     wind_speed_noise: Annotated[float, Field(ge=0, le=10, allow_inf_nan=False)] = 0.0
     wind_direction_noise_deg: Annotated[float, Field(ge=0, le=180, allow_inf_nan=False)] = 0.0
 
 
-class PaperFigures(_Strict):
+class PaperFigures(Strict):
     """The paper's published figures for this case (for the reproduce table)."""
 
     rmse: NonNeg | None = None
@@ -226,7 +222,7 @@ class PaperFigures(_Strict):
     note: str = ""
 
 
-class PlantSpec(_Strict):
+class PlantSpec(Strict):
     """The plant, when it differs from the controller's model (``[plant]``).
 
     ``boat``: another boat file for the plant (relative paths: to the scenario file);
@@ -239,7 +235,7 @@ class PlantSpec(_Strict):
     perturb: PerturbSpec = PerturbSpec()
 
 
-class Scenario(_Strict):
+class Scenario(Strict):
     """One closed-loop case. A run is a pure function of (scenario, seed)."""
 
     name: SafeName

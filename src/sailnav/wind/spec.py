@@ -36,8 +36,6 @@ from typing import Annotated, Any, Literal, NamedTuple
 
 import numpy as np
 from pydantic import (
-    BaseModel,
-    ConfigDict,
     Field,
     PlainValidator,
     SerializeAsAny,
@@ -46,6 +44,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from sailnav.errors import ConfigError, validate_mapping
+from sailnav.schema import Strict
 from sailnav.wind._checks import check_positive
 from sailnav.wind.base import Wind, direction_to_from_deg
 from sailnav.wind.direction import ConstantWind, ScriptedShiftWind, SDEDirectionWind
@@ -105,11 +104,9 @@ Duration = Annotated[float, Field(gt=0.0, le=MAX_TIME)]
 Fraction = Annotated[float, Field(ge=0.0, le=MAX_WAVE_FRACTION)]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
 
-class GustSpec(_Strict):
+class GustSpec(Strict):
     """Speed gusts (:class:`~sailnav.wind.speed.GustySpeed`)."""
 
     intensity: Annotated[float, Field(ge=0.0, le=MAX_GUST_INTENSITY)] = Field(
@@ -117,7 +114,7 @@ class GustSpec(_Strict):
     correlation_time: Duration = Field(description="gust correlation time, s, in (0, 1e6]")
 
 
-class WindSpecBase(_Strict):
+class WindSpecBase(Strict):
     """Keys common to every wind table, and :meth:`build`."""
 
     speed: WindSpeed = Field(description="true wind speed, m/s, in (0, 40]")
@@ -276,7 +273,7 @@ def _is_four_nonnegative(value: Any, upper: float = math.inf) -> bool:
     )
 
 
-class SailNominalSpec(_Strict):
+class SailNominalSpec(Strict):
     """Inputs of :func:`~sailnav.wind.waves.nominal_wave_magnitudes` for ``nominal = "auto"``."""
 
     rho_air: Annotated[float, Field(ge=0.5, le=2.0)] = Field(
@@ -292,7 +289,7 @@ class SailNominalSpec(_Strict):
     )
 
 
-class WaveSpec(_Strict):
+class WaveSpec(Strict):
     """Wave disturbance (:class:`~sailnav.wind.waves.Waves`)."""
 
     fractions: tuple[Fraction, Fraction, Fraction, Fraction] = DEFAULT_FRACTIONS
@@ -384,7 +381,7 @@ class Environment(NamedTuple):
     waves: Waves | None
 
 
-class EnvironmentSpec(_Strict):
+class EnvironmentSpec(Strict):
     """A scenario's ``[wind]`` and optional ``[waves]`` tables."""
 
     wind: WindSpec
@@ -399,11 +396,11 @@ class EnvironmentSpec(_Strict):
         return Environment(wind, waves)
 
 
-class _WindHolder(_Strict):
+class _WindHolder(Strict):
     wind: WindSpec
 
 
-class _WaveHolder(_Strict):
+class _WaveHolder(Strict):
     waves: WaveSpec
 
 

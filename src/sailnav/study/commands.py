@@ -292,8 +292,8 @@ def verdict(aware: dict, baseline: dict) -> list[str]:
             out.append(f"  {label}: {word}")
             continue
         if not (math.isfinite(a) and math.isfinite(b)):
-            out.append(f"  {label}: not comparable (aware {_fmt(a, 2)}{unit}, baseline "
-                       f"{_fmt(b, 2)}{unit})")
+            sa, sb = (f"{v:.2f}{unit}" if math.isfinite(v) else "none" for v in (a, b))
+            out.append(f"  {label}: not comparable (aware {sa}, baseline {sb})")
             continue
         if abs(a - b) <= tol:
             word = "the same"

@@ -87,9 +87,9 @@ def timed_out_study(tmp: Path) -> None:
         f'name = "slow"\nseed = 1\nn_seeds = 1\n'
         f'[[scenarios]]\npath = "{TINY}"\nname = "quick"\noverrides = {{ duration = 2.0 }}\n'
         f'[[scenarios]]\npath = "{TINY}"\nname = "endless"\n'
-        'overrides = { duration = 3600.0, planner = { r_max = 40.0 } }\n'
-        '[[controllers]]\nkind = "los"\n[execution]\nrun_timeout = 8.0\n'
-        '[output]\nfigures = false\n')
+        'overrides = { duration = 3600.0, goal = { on_arrival = "continue" } }\n'
+        '[[controllers]]\nkind = "baseline"\nnmpc = { jit = false }\n'
+        '[execution]\nrun_timeout = 40.0\n[output]\nfigures = false\n')
     out = tmp / "slow_out"
     t0 = time.monotonic()
     rc = subprocess.run([*CLI, "study", str(study), "--workers", "2", "--no-progress",
@@ -123,24 +123,33 @@ def output_safety(tmp: Path) -> None:
     replaced = int(nc.stat().st_mtime_ns != stamp)
     print(f"  rerun without --overwrite: exit {rc} (4), results replaced: {replaced} "
           "(target 0)")
+    import xarray as xr
+
     from sailnav.io import verify_manifest
 
-    fooled = 0
-    kills = 6
+    fooled = complete = partial = 0
+    kills = 8
     for k in range(kills):
         proc = subprocess.Popen([*CLI, "run", str(good), "--out", str(out), "--quiet",
                                  "--overwrite"], stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)
-        time.sleep(2.0 + 0.4 * k)  # at different moments of the run and of the writing
+        time.sleep(1.5 + 0.5 * k)  # at different moments of the run and of the writing
         proc.kill()
         proc.wait()
-        for man in out.glob("*.manifest.json"):
-            ok = not verify_manifest(man)
-            data = man.with_name(man.name.replace(".manifest.json", ".nc"))
-            if ok and not data.exists():
-                fooled += 1
-    print(f"  {kills} runs killed at random moments: partial sets that verify as complete: "
-          f"{fooled} (target 0)")
+        man = next(out.glob("*.manifest.json"), None)
+        if man is None or verify_manifest(man):
+            partial += 1  # a reader is told: no manifest, or files that differ from it
+            continue
+        complete += 1
+        try:  # a set that verifies must read back completely
+            with xr.open_dataset(man.with_name(man.name.replace(".manifest.json", ".nc"))):
+                pass
+            json.loads(man.with_name(man.name.replace(".manifest.json", ".json")).read_text())
+        except (OSError, ValueError):
+            fooled += 1
+    print(f"  {kills} runs killed at different moments: {complete} left a set that verifies "
+          f"as complete, {partial} a set flagged partial; partial sets that verify as "
+          f"complete: {fooled} (target 0)")
 
 
 def main() -> int:

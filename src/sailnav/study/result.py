@@ -498,17 +498,23 @@ class RunResult:
 
     # ---------------------------------------------------------------- output
     def summary(self) -> str:
-        """A few lines for the terminal."""
+        """A few lines for the terminal (for a mission: elapsed time and legs completed)."""
         m = self.metrics
         arr = "not reached" if not np.isfinite(m["arrival_time"]) else \
             f"{m['arrival_time']:.1f} s"
+        mission = ""
+        if m.get("legs_total", 1) > 1:
+            el = "not finished" if not np.isfinite(m["elapsed_time"]) else \
+                f"elapsed {m['elapsed_time']:.1f} s"
+            mission = f"mission {m['legs_completed']}/{m['legs_total']} legs, {el}; "
         return (f"{self.scenario['name']} [{m['controller']}] seed {self.seed}: {m['status']}; "
-                f"path RMSE {m['rmse_path']:.3f} m (time-synchronous {m['rmse_time']:.3f} m), "
-                f"final distance {m['final_distance']:.2f} m, arrival {arr}, "
-                f"{m['n_tacks']} tacks, {m['time_low_controllability']:.1f} s with "
-                f"|AWA| < {LOW_CONTROLLABILITY_DEG:.0f} deg; solve ms median "
+                f"{mission}path RMSE {m['rmse_path']:.3f} m (time-synchronous "
+                f"{m['rmse_time']:.3f} m), final distance {m['final_distance']:.2f} m, "
+                f"arrival {arr}, {m['n_tacks']} tacks, {m['time_low_controllability']:.1f} s "
+                f"with |AWA| < {LOW_CONTROLLABILITY_DEG:.0f} deg; step ms median "
+                f"{m.get('step_ms_median', float('nan')):.1f} (solve median "
                 f"{m['solve_ms_median']:.1f} / p95 {m['solve_ms_p95']:.1f} / max "
-                f"{m['solve_ms_max']:.1f}; {m['fallbacks']} fallbacks")
+                f"{m['solve_ms_max']:.1f}); {m['fallbacks']} fallbacks")
 
     def plot(self, folder: str | Path | None = None, stem: str | None = None) -> dict:
         """Trajectory, inputs, upwind angle and margins figures (PNG + SVG in ``folder``)."""

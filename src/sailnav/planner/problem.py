@@ -224,10 +224,12 @@ class PlannerProblem(Strict):
         """
         path = Path(path)
         data = load_toml(path)
+        whole = table is None or table not in data
         if table is not None and table in data:
             data = data[table]
-        elif table is not None and "grid" not in data:
-            raise ConfigError(f"{path}: no [{table}] table", source=str(path), key=table)
+        elif table is not None and not set(data) & set(cls.model_fields):
+            raise ConfigError(f"{path}: no [{table}] table (nor planner keys at the top level)",
+                              source=str(path), key=table)
         if not isinstance(data, dict):
             raise ConfigError(f"{path}: key '{table}': must be a table", source=str(path),
                               key=table)
@@ -238,7 +240,7 @@ class PlannerProblem(Strict):
         if solver:
             base = data.get("solver")
             data = {**data, "solver": {**(base if isinstance(base, dict) else {}), **solver}}
-        return validate_mapping(cls, data, f"{path} [{table}]" if table else str(path))
+        return validate_mapping(cls, data, str(path) if whole else f"{path} [{table}]")
 
     @classmethod
     def reference(cls, g: int = 4, volatility: float = 0.0, drift: float = 0.0,

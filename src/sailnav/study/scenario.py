@@ -263,6 +263,8 @@ class Scenario(Strict):
     @classmethod
     def _mission_defaults(cls, data: Any) -> Any:
         """Waypoints default to ``next`` but the last; a mission's goal is its last waypoint."""
+        if isinstance(data, dict) and "goal" not in data and "mission" not in data:
+            raise ValueError("no goal: give a [goal] table or a [mission] with waypoints")
         if not isinstance(data, dict) or not isinstance(data.get("mission"), dict):
             return data
         wps = data["mission"].get("waypoints")

@@ -216,8 +216,8 @@ class StudySpec(_Strict):
                 raise ValueError(f"controllers: label {lab!r}: use {_NAME_RULE}")
         for a, b in self.pairs or []:
             if a not in labels or b not in labels or a == b:
-                raise ValueError(f"pairs: ({a!r}, {b!r}): both must be distinct controller "
-                                 f"labels, one of {labels}")
+                raise ValueError(f"pairs: ({a!r}, {b!r}): both must be distinct labels of "
+                                 f"the [[controllers]], one of {labels}")
         return self
 
     def pair_list(self) -> list[tuple[str, str]]:

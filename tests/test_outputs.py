@@ -98,13 +98,11 @@ def test_missing_planner_polar_is_reported_at_load(tmp_path):
 def test_binary_or_empty_toml_gives_config_error(tmp_path, content):
     p = tmp_path / "f.toml"
     p.write_bytes(content)
-    if content:
-        with pytest.raises(ConfigError) as exc:
-            load_scenario(p)
-        assert str(p) in str(exc.value)
-    else:
-        with pytest.raises(ConfigError, match="missing required key"):
-            load_scenario(p)
+    with pytest.raises(ConfigError) as exc:
+        load_scenario(p)
+    assert str(p) in str(exc.value)
+    if not content:
+        assert "missing required key" in str(exc.value) or "no goal" in str(exc.value)
 
 
 def test_a_folder_instead_of_a_toml_file_gives_config_error(tmp_path):

@@ -38,10 +38,13 @@ from typing import Any
 from sailnav.errors import ConfigError
 from sailnav.exitcodes import FALLBACK_WARN_FRACTION, ExitCode
 
-__all__ = ["MAX_WORKERS", "study_main"]
+__all__ = ["MAX_CONSOLE_ROWS", "MAX_WORKERS", "study_main"]
 
 MAX_WORKERS = 1024
 """Largest ``--workers`` value."""
+
+MAX_CONSOLE_ROWS = 24
+"""Most (cell, controller) rows printed on the console; larger studies point to the report."""
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -219,15 +222,28 @@ def _main(args: argparse.Namespace) -> int:
               "none) to resume from there", file=sys.stderr)
         return ExitCode.ABNORMAL
     counts = res.counts_table()
-    print(f"done in {time.perf_counter() - t0:.1f} s")
-    for _, r in counts.iterrows():
-        print(f"  {r.scenario} [{r.controller}]: {r.runs} runs, {r.success} reached the goal, "
-              f"{r.capsized} capsized, {r.diverged} diverged, {r.error} errors, "
-              f"{r.timed_out} timed out, {r.with_fallbacks} with solver fallbacks")
-    print(res.headline())
+    wall = time.perf_counter() - t0
+    print(f"done in {wall:.1f} s")
+    if not scheduler:
+        from sailnav.study.executors import available_cores
+
+        cores = 1 if args.workers == 0 else (args.workers or available_cores())
+        print(f"throughput: {n_tasks} runs / ({wall:.1f} s x {cores} worker(s)) = "
+              f"{n_tasks / max(wall * cores, 1e-9):.3f} runs per core-second (finished runs "
+              "reused from an earlier call count as done)")
+    if len(counts) <= MAX_CONSOLE_ROWS:
+        for _, r in counts.iterrows():
+            print(f"  {r.scenario} [{r.controller}]: {r.runs} runs, {r.success} reached the "
+                  f"goal, {r.capsized} capsized, {r.diverged} diverged, {r.error} errors, "
+                  f"{r.timed_out} timed out, {r.with_fallbacks} with solver fallbacks")
+        print(res.headline())
+    else:
+        print(f"  {len(counts)} (cell, controller) rows: see {out / 'report.md'}")
     print(f"wrote {out / 'summary.md'}, {out / 'ensemble.nc'}, CSV tables"
           + ("" if args.no_figures or not study.spec.output.figures
              else f" and figures in {out / 'figures'}"))
+    print(f"report: {out / 'report.html'} (self-contained page), {out / 'report.md'}, "
+          f"{out / 'report.json'}, report_*.csv")
     warning = _fallback_warning(res)
     if warning:
         print(warning, file=sys.stderr)

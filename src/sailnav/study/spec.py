@@ -33,6 +33,28 @@ Example (``studies/comparison_200.toml``)::
 Unknown keys, missing keys and values out of range raise
 :class:`~sailnav.errors.ConfigError` naming the file, the key and the allowed values, before
 any run starts; so do scenario files that do not load and overrides that do not validate.
+A study may also give a factorial matrix of scenario variants (``[matrix]``): a base
+scenario, overrides for every matrix cell, and axes of named levels, each level a set of
+overrides (and optionally another scenario file); the cells are the product of the levels,
+named by joining the level names with ``-``::
+
+    [matrix]
+    base = "../scenarios/comparison.toml"
+    overrides = { duration = 90.0, goal = { on_arrival = "stop" } }
+
+    [[matrix.axes]]
+    name = "wind"
+    levels = [{ name = "reconstruction" },
+              { name = "sigma10", overrides = { wind = { sigma = 0.1745 } } },
+              { name = "veer", path = "../scenarios/comparison_veer.toml" }]
+
+    [[matrix.axes]]
+    name = "sensing"
+    levels = [{ name = "perfect" },
+              { name = "realistic", overrides = { sensing = { preset = "realistic" } } }]
+
+The ``scenarios`` entries, if any, are extra cells after the matrix cells.
+
 See ``docs/studies.md``.
 """
 
@@ -62,10 +84,14 @@ from sailnav.study.scenario import Scenario, load_scenario
 __all__ = [
     "KEEPABLE",
     "MAX_ENSEMBLE_BYTES",
+    "MAX_MATRIX_CELLS",
     "MAX_SEED",
     "Cell",
     "ControllerEntry",
     "ExecutionSpec",
+    "MatrixAxis",
+    "MatrixLevel",
+    "MatrixSpec",
     "OutputSpec",
     "RunTask",
     "ScenarioEntry",
@@ -89,6 +115,13 @@ KEEPABLE = (*STATE_NAMES, "delta_r", "delta_s_bar", "wind_speed", "wind_directio
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 _NAME_RULE = ("letters, digits, '.', '_' and '-', starting with a letter or digit, at most "
               "64 characters")
+
+_LEVEL = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._]{0,31}$")
+_LEVEL_RULE = ("letters, digits, '.' and '_', starting with a letter or digit, at most 32 "
+               "characters (no '-': it joins the level names of a cell)")
+
+MAX_MATRIX_CELLS = 10000
+"""Largest number of cells a study's matrix may have (the product of its axes' levels)."""
 
 MAX_SEED = 2**63 - 1
 """Largest study or bootstrap seed (stored as a 64-bit integer in the outputs)."""
@@ -119,6 +152,82 @@ class ScenarioEntry(_Strict):
     path: str
     name: str | None = None
     overrides: dict[str, Any] = {}
+
+
+class MatrixLevel(_Strict):
+    """One level of a matrix axis: a name and what it changes.
+
+    ``overrides`` are merged into the cell's scenario (nested tables merge); ``path``
+    (relative to the study file) replaces the matrix's base scenario file for the cells of
+    this level (at most one level of a cell may set it).
+    """
+
+    name: str
+    path: str | None = None
+    overrides: dict[str, Any] = {}
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v: str) -> str:
+        if not _LEVEL.match(v):
+            raise ValueError(f"level name {v!r}: use {_LEVEL_RULE}")
+        return v
+
+
+class MatrixAxis(_Strict):
+    """A factor of the matrix: its name and its levels (names unique within the axis)."""
+
+    name: str
+    levels: Annotated[list[MatrixLevel], Field(min_length=1, max_length=1000)]
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v: str) -> str:
+        if not _LEVEL.match(v):
+            raise ValueError(f"axis name {v!r}: use {_LEVEL_RULE}")
+        return v
+
+    @model_validator(mode="after")
+    def _unique(self) -> MatrixAxis:
+        names = [lv.name for lv in self.levels]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"axis {self.name!r}: level names used twice: {dup}")
+        return self
+
+
+class MatrixSpec(_Strict):
+    """A factorial matrix of scenario variants (see the module docstring).
+
+    ``base``: the scenario file (relative to the study file); ``overrides``: applied to
+    every matrix cell (after the study-wide ``[overrides]``, before the levels'); ``axes``:
+    the factors, in order (the first varies slowest in the cell order). The cells are the
+    product of the levels, at most :data:`MAX_MATRIX_CELLS`.
+    """
+
+    base: str
+    overrides: dict[str, Any] = {}
+    axes: Annotated[list[MatrixAxis], Field(min_length=1, max_length=16)]
+
+    @model_validator(mode="after")
+    def _check(self) -> MatrixSpec:
+        names = [a.name for a in self.axes]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"axis names used twice: {dup}")
+        n = 1
+        for a in self.axes:
+            n *= len(a.levels)
+        if n > MAX_MATRIX_CELLS:
+            raise ValueError(f"the axes make {n} cells (the product of their levels); at "
+                             f"most {MAX_MATRIX_CELLS}")
+        return self
+
+    def combinations(self) -> list[tuple[tuple[int, MatrixLevel], ...]]:
+        """Every cell as ``((level index, level), ...)`` per axis; first axis slowest."""
+        import itertools
+
+        return list(itertools.product(*[list(enumerate(a.levels)) for a in self.axes]))
 
 
 class ControllerEntry(_Strict):
@@ -190,7 +299,8 @@ class StudySpec(_Strict):
     description: str = ""
     seed: Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)] = 0
     n_seeds: Annotated[int, Field(strict=True, ge=1, le=100000)]
-    scenarios: Annotated[list[str | ScenarioEntry], Field(min_length=1)]
+    scenarios: list[str | ScenarioEntry] = []
+    matrix: MatrixSpec | None = None
     controllers: Annotated[list[ControllerEntry], Field(min_length=1)]
     pairs: list[tuple[str, str]] | None = None
     overrides: dict[str, Any] = {}
@@ -207,6 +317,9 @@ class StudySpec(_Strict):
 
     @model_validator(mode="after")
     def _check(self) -> StudySpec:
+        if not self.scenarios and self.matrix is None:
+            raise ValueError("give 'scenarios' (a list of scenario files or entries) and/or a "
+                             "'[matrix]': the study has no cell")
         labels = [c.name for c in self.controllers]
         if len(set(labels)) != len(labels):
             raise ValueError(f"controllers: labels must be unique, got {labels} (set "
@@ -281,12 +394,16 @@ class RunTask:
 
 @dataclass(frozen=True)
 class Cell:
-    """A (scenario, controller) combination with its resolved scenario."""
+    """A (scenario, controller) combination with its resolved scenario.
+
+    ``factors``: for a matrix cell, ``((axis, level), ...)`` in axis order; empty otherwise.
+    """
 
     scenario_name: str
     controller: str
     kind: str
     scenario: Scenario
+    factors: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -366,7 +483,8 @@ class Study:
         return {"study": self.spec.model_dump(mode="json"), "source": self.source,
                 "seeds": list(self.seeds),
                 "cells": [{"scenario": c.scenario_name, "controller": c.controller,
-                           "kind": c.kind, "resolved": c.scenario.resolved()}
+                           "kind": c.kind, "resolved": c.scenario.resolved(),
+                           **({"factors": dict(c.factors)} if c.factors else {})}
                           for c in self.cells]}
 
 
@@ -409,9 +527,68 @@ def _apply(sc: Scenario, changes: dict[str, Any], where: str) -> Scenario:
                           source=exc.source, key=where) from None
 
 
+def _load_scenario(path: Path, source: str, key: str) -> Scenario:
+    if not path.is_file():
+        what = "is not a file" if path.exists() else "not found"
+        raise ConfigError(f"{source}: key '{key}': scenario file {path} {what}",
+                          source=source, key=key)
+    try:
+        return load_scenario(path)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: key '{key}': scenario file {path}:\n{exc}",
+                          source=source, key=key) from None
+
+
+def _matrix_scenarios(spec: StudySpec, source: str, base: Path
+                      ) -> list[tuple[str, Scenario, tuple[tuple[str, str], ...], str]]:
+    """The matrix cells: ``(name, scenario, factors, key)`` in cell order."""
+    m = spec.matrix
+    if m is None:
+        return []
+    files: dict[Path, Scenario] = {}
+
+    def scenario_at(p: str, key: str) -> Scenario:
+        path = Path(p)
+        path = path if path.is_absolute() else base / path
+        if path not in files:
+            files[path] = _load_scenario(path, source, key)
+        return files[path]
+
+    out = []
+    for combo in m.combinations():
+        file, file_key = m.base, "matrix.base"
+        for ai, (li, lv) in enumerate(combo):
+            if lv.path is None:
+                continue
+            if file_key != "matrix.base":
+                raise ConfigError(
+                    f"{source}: key 'matrix.axes.{ai}.levels.{li}.path': a cell takes its "
+                    f"scenario file from one level at most, but this level and "
+                    f"'{file_key}' both set 'path'", source=source,
+                    key=f"matrix.axes.{ai}.levels.{li}.path")
+            file, file_key = lv.path, f"matrix.axes.{ai}.levels.{li}.path"
+        sc = scenario_at(file, file_key)
+        sc = _apply(sc, spec.overrides, f"{source}: key 'overrides'")
+        sc = _apply(sc, m.overrides, f"{source}: key 'matrix.overrides'")
+        for ai, (li, lv) in enumerate(combo):
+            sc = _apply(sc, lv.overrides,
+                        f"{source}: key 'matrix.axes.{ai}.levels.{li}.overrides'")
+        name = "-".join(lv.name for _, lv in combo)
+        if not _NAME.match(name):
+            raise ConfigError(f"{source}: key 'matrix.axes': the cell name {name!r} (its level "
+                              f"names joined by '-') must use {_NAME_RULE}; shorten the "
+                              "level names", source=source, key="matrix.axes")
+        factors = tuple((a.name, lv.name) for a, (_, lv) in zip(m.axes, combo, strict=True))
+        out.append((name, sc, factors, "matrix"))
+    return out
+
+
 def build_study(spec: StudySpec, source: str = "<memory>",
                 base: Path | None = None) -> Study:
     """Resolve a validated spec: load the scenarios, apply kinds and overrides, derive seeds.
+
+    The matrix cells (if any) come first, in the order of :meth:`MatrixSpec.combinations`,
+    then the ``scenarios`` entries.
 
     Parameters
     ----------
@@ -423,21 +600,12 @@ def build_study(spec: StudySpec, source: str = "<memory>",
         Folder that scenario paths are relative to (default: the current directory).
     """
     base = Path(".") if base is None else base
-    cells = []
-    names: list[str] = []
+    entries = _matrix_scenarios(spec, source, base)
     for i, entry in enumerate(spec.scenarios):
         e = ScenarioEntry(path=entry) if isinstance(entry, str) else entry
         path = Path(e.path)
         path = path if path.is_absolute() else base / path
-        if not path.is_file():
-            what = "is not a file" if path.exists() else "not found"
-            raise ConfigError(f"{source}: key 'scenarios.{i}': scenario file {path} {what}",
-                              source=source, key=f"scenarios.{i}")
-        try:
-            sc = load_scenario(path)
-        except ConfigError as exc:
-            raise ConfigError(f"{source}: key 'scenarios.{i}': scenario file {path}:\n{exc}",
-                              source=source, key=f"scenarios.{i}") from None
+        sc = _load_scenario(path, source, f"scenarios.{i}")
         sc = _apply(sc, spec.overrides, f"{source}: key 'overrides'")
         sc = _apply(sc, e.overrides, f"{source}: key 'scenarios.{i}.overrides'")
         name = e.name or sc.name
@@ -445,9 +613,14 @@ def build_study(spec: StudySpec, source: str = "<memory>",
             raise ConfigError(f"{source}: key 'scenarios.{i}': scenario name {name!r} must use "
                               f"{_NAME_RULE} (set 'name')",
                               source=source, key=f"scenarios.{i}.name")
+        entries.append((name, sc, (), f"scenarios.{i}"))
+    cells = []
+    names: list[str] = []
+    for name, sc, factors, key in entries:
         if name in names:
-            raise ConfigError(f"{source}: key 'scenarios.{i}': scenario name {name!r} used "
-                              "twice (set 'name')", source=source, key=f"scenarios.{i}.name")
+            raise ConfigError(f"{source}: key '{key}': scenario name {name!r} used "
+                              "twice (set 'name')", source=source,
+                              key=f"{key}.name" if key != "matrix" else key)
         names.append(name)
         for j, c in enumerate(spec.controllers):
             ctl: dict[str, Any] = {"kind": c.kind}
@@ -456,7 +629,7 @@ def build_study(spec: StudySpec, source: str = "<memory>",
             if c.los:
                 ctl["los"] = c.los
             s = _apply(sc, {"controller": ctl}, f"{source}: key 'controllers.{j}'")
-            cells.append(Cell(name, c.name, c.kind, s))
+            cells.append(Cell(name, c.name, c.kind, s, factors))
     _check_size(spec, cells, source)
     seeds = run_seeds(spec.seed, spec.n_seeds)
     study = Study(spec=spec, source=source, cells=tuple(cells), seeds=tuple(seeds))

@@ -9,10 +9,12 @@ order in which cells are summarised.
 
 from __future__ import annotations
 
+import math
 import zlib
 from collections.abc import Callable, Sequence
 
 import numpy as np
+from scipy.special import ndtri
 
 __all__ = [
     "FAILURE_STATUSES",
@@ -23,6 +25,7 @@ __all__ = [
     "describe",
     "label_rng",
     "paired_difference",
+    "wilson_interval",
 ]
 
 SUMMARY_METRICS = ("final_distance", "min_distance", "arrival_time", "rmse_path",
@@ -157,3 +160,37 @@ def cell_counts(status: Sequence[str], arrival_time: Sequence[float] | np.ndarra
         elif np.isfinite(a):
             c["success"] += 1
     return c
+
+
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (``successes`` of ``n``).
+
+    ``p = k / n``, ``z`` the standard normal quantile of ``(1 + confidence) / 2``; the
+    interval is ``(p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)``: it stays in
+    [0, 1] and is not empty at ``k = 0`` or ``k = n``, unlike the normal approximation.
+
+    Returns
+    -------
+    lo, hi
+        NaN for ``n = 0``.
+
+    Raises
+    ------
+    ValueError
+        ``successes`` outside ``[0, n]`` or ``confidence`` outside (0, 1).
+    """
+    k, n = int(successes), int(n)
+    if n < 0 or k < 0 or k > n:
+        raise ValueError(f"successes must be in [0, n], got {k} of {n}")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence}")
+    if n == 0:
+        return float("nan"), float("nan")
+    z = float(ndtri(0.5 + confidence / 2.0))
+    p = k / n
+    den = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4.0 * n * n)) / den
+    lo, hi = centre - half, centre + half
+    # exact ends where they belong (rounding can leave 1e-17 outside)
+    return (0.0 if k == 0 else max(0.0, lo)), (1.0 if k == n else min(1.0, hi))

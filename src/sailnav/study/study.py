@@ -189,13 +189,22 @@ def _write_record(out: Path, rec: dict[str, Any], dataset: Any = None) -> Path:
     return path
 
 
-def load_records(out: str | Path, tasks: Sequence[RunTask]) -> dict[str, dict[str, Any]]:
-    """The finished records of ``tasks`` under ``out`` (matching configuration hash only)."""
+def _slim(rec: dict[str, Any]) -> dict[str, Any]:
+    """A record without its trajectories (what the driver keeps in memory)."""
+    return {k: v for k, v in rec.items() if k != "trajectory"}
+
+
+def load_records(out: str | Path, tasks: Sequence[RunTask],
+                 slim: bool = False) -> dict[str, dict[str, Any]]:
+    """The finished records of ``tasks`` under ``out`` (matching configuration hash only).
+
+    ``slim``: drop the trajectories (:func:`gather` reads them from the files again).
+    """
     done = {}
     for t in tasks:
         rec = _read_record(record_path(out, t.run_id))
         if rec is not None and rec.get("config_hash") == t.config_hash:
-            done[t.run_id] = rec
+            done[t.run_id] = _slim(rec) if slim else rec
     return done
 
 
@@ -336,7 +345,7 @@ def run_study(study: Study, out: str | Path, *, executor: Any = None,
     deadline = None if time_limit is None else time.monotonic() + float(time_limit)
     out = prepare_output(study, out, fresh=fresh, overwrite=overwrite)
     tasks = study.tasks(n_seeds)
-    done = {} if fresh else load_records(out, tasks)
+    done = {} if fresh else load_records(out, tasks, slim=True)
     if retry_failed:
         done = {k: r for k, r in done.items() if r.get("status") not in PROBLEM_STATUSES}
     todo = [t for t in tasks if t.run_id not in done]
@@ -371,7 +380,7 @@ def run_study(study: Study, out: str | Path, *, executor: Any = None,
                         f"cannot write the record of run {task.run_id} to "
                         f"{record_path(out, task.run_id)}: {exc.strerror or exc}; the "
                         f"{len(done)} records already in {out / 'runs'} are kept") from None
-                done[task.run_id] = rec
+                done[task.run_id] = _slim(rec)  # the trajectories stay on disk
                 n_failed += rec["status"] in failures
                 if bar is not None:
                     bar.update(1)
@@ -386,11 +395,12 @@ def run_study(study: Study, out: str | Path, *, executor: Any = None,
             bar.close()
         if own and executor is not None:
             executor.close()
-    result = gather(study, [done[t.run_id] for t in tasks])
+    result = gather(study, [done[t.run_id] for t in tasks], out)
     if write:
+        draw = study.spec.output.figures if figures is None else figures
         try:
-            result.write(out)
-            if study.spec.output.figures if figures is None else figures:
+            result.write(out, figures=draw)
+            if draw:
                 result.plot(out / "figures")
         except OSError as exc:
             raise StudyOutputError(
@@ -401,8 +411,15 @@ def run_study(study: Study, out: str | Path, *, executor: Any = None,
 
 
 # --------------------------------------------------------------------------- results
-def gather(study: Study, records: Sequence[dict[str, Any]]) -> StudyResult:
-    """Assemble run records (in task order) into the ensemble and its statistics."""
+def gather(study: Study, records: Sequence[dict[str, Any]],
+           out: str | Path | None = None) -> StudyResult:
+    """Assemble run records (in task order) into the ensemble and its statistics.
+
+    A record without a ``trajectory`` key (a slim record, see :func:`load_records`) has its
+    trajectories read from its file under ``out``, one file at a time, straight into the
+    ensemble's arrays: the driver never holds more than one run's trajectories as Python
+    objects.
+    """
     import xarray as xr
 
     step = study.spec.output.time_step
@@ -410,15 +427,20 @@ def gather(study: Study, records: Sequence[dict[str, Any]]) -> StudyResult:
     grid = _grid(t_max, step)
     keep = list(study.spec.output.keep)
     n = len(records)
-    data: dict[str, Any] = {}
-    for name in keep:
-        arr = np.full((n, len(grid)), np.nan)
-        for i, r in enumerate(records):
+    arrays = {name: np.full((n, len(grid)), np.nan) for name in keep}
+    for i, r in enumerate(records):
+        if "trajectory" in r or out is None:
             tr = r.get("trajectory")
-            if tr and name in tr["vars"]:
+        else:
+            full = _read_record(record_path(out, r["run_id"]))
+            tr = full.get("trajectory") if full is not None else None
+        if not tr:
+            continue
+        for name in keep:
+            if name in tr["vars"]:
                 v = np.asarray(tr["vars"][name], dtype=float)[:len(grid)]
-                arr[i, :len(v)] = v
-        data[name] = (("run", "time"), arr)
+                arrays[name][i, :len(v)] = v
+    data: dict[str, Any] = {name: (("run", "time"), arrays[name]) for name in keep}
     metric_names: list[str] = []
     for r in records:
         for k, v in (r.get("metrics") or {}).items():
@@ -656,11 +678,22 @@ class StudyResult:
                        f"{_fmt(100 * r.frac_a_lower, 0)} % of seeds")
         return "\n".join(out)
 
-    def write(self, out: str | Path) -> dict[str, Path]:
-        """Write the ensemble, the CSV tables and the Markdown summary atomically.
+    def report(self, out: str | Path, figures: bool = True) -> dict[str, Path]:
+        """Write the report (:mod:`sailnav.study.report`): arrival rates, verdicts, heat map.
 
-        Files: ``ensemble.nc``, ``runs.csv``, ``summary.csv``, ``counts.csv``, ``paired.csv``
-        and ``summary.md``.
+        Files: ``report.md``, ``report.html`` (self-contained; its heat maps drawn when
+        ``figures``), ``report_cells.csv``, ``report_paired.csv``, ``report_factors.csv``
+        and ``report.json``.
+        """
+        from sailnav.study.report import write_report
+
+        return write_report(self, out, figures=figures)
+
+    def write(self, out: str | Path, figures: bool = True) -> dict[str, Path]:
+        """Write the ensemble, the CSV tables, the Markdown summary and the report atomically.
+
+        Files: ``ensemble.nc``, ``runs.csv``, ``summary.csv``, ``counts.csv``, ``paired.csv``,
+        ``summary.md`` and those of :meth:`report` (``figures``: embed its heat maps).
         """
         out = Path(out)
         files = {"ensemble": out / "ensemble.nc", "runs": out / "runs.csv",
@@ -673,6 +706,7 @@ class StudyResult:
             with atomic_path(files[key]) as tmp:
                 table.to_csv(tmp, index=False)
         atomic_write_text(files["markdown"], self.markdown())
+        files.update({f"report_{k}": v for k, v in self.report(out, figures).items()})
         return files
 
     def plot(self, folder: str | Path | None = None) -> dict[str, Any]:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,7 +22,8 @@ if TYPE_CHECKING:
 
     from sailnav.study.study import StudyResult
 
-__all__ = ["ecdf_axes", "plot_boxes", "plot_ecdf", "plot_fan", "plot_study"]
+__all__ = ["ecdf_axes", "plot_arrival_heatmap", "plot_boxes", "plot_cell_heatmap", "plot_ecdf",
+           "plot_fan", "plot_study"]
 
 
 def _colors(n: int) -> list:
@@ -168,3 +169,44 @@ def plot_study(res: StudyResult, folder: str | Path | None = None) -> dict[str, 
         for f in figs.values():
             plt.close(f)
     return figs
+
+
+def plot_cell_heatmap(cells: Any, controllers: list[str], column: str, label: str,
+                      path: str | Path | None = None, fmt: str = "{:.2f}",
+                      vmin: float | None = None, vmax: float | None = None,
+                      cmap: str = "viridis") -> Figure:
+    """A heat map of one column of a report's cell table: cells (rows) x controllers.
+
+    ``cells`` is :func:`sailnav.study.report.cell_table`'s DataFrame; each square is
+    annotated with its value (``fmt``), blank where it is NaN.
+    """
+    plt = pyplot()
+    names = list(dict.fromkeys(cells.cell))
+    grid = np.full((len(names), len(controllers)), np.nan)
+    for r in cells.itertuples():
+        if r.controller in controllers:
+            grid[names.index(r.cell), controllers.index(r.controller)] = getattr(r, column)
+    fig, ax = plt.subplots(figsize=(2.0 + 1.3 * len(controllers), 1.2 + 0.26 * len(names)))
+    im = ax.imshow(np.ma.masked_invalid(grid), aspect="auto", cmap=cmap, vmin=vmin,
+                   vmax=vmax)
+    ax.set_xticks(range(len(controllers)), controllers)
+    ax.set_yticks(range(len(names)), names, fontsize=7)
+    ax.xaxis.tick_top()
+    for i in range(len(names)):
+        for j in range(len(controllers)):
+            if np.isfinite(grid[i, j]):
+                ax.text(j, i, fmt.format(grid[i, j]), ha="center", va="center", fontsize=7,
+                        color="white" if vmax is not None and vmin is not None
+                        and grid[i, j] < vmin + 0.45 * (vmax - vmin) else "black")
+    fig.colorbar(im, ax=ax, label=label, shrink=0.6)
+    fig.tight_layout()
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+def plot_arrival_heatmap(cells: Any, controllers: list[str],
+                         path: str | Path | None = None) -> Figure:
+    """Arrival rate (0 to 1) per cell (rows) and controller (columns), annotated."""
+    return plot_cell_heatmap(cells, controllers, "arrival_rate", "arrival rate", path,
+                             fmt="{:.2f}", vmin=0.0, vmax=1.0, cmap="RdYlGn")

@@ -1,0 +1,430 @@
+"""The study report: per cell and controller, the metrics a user of the boat cares about.
+
+For every (cell, controller) of a study: the arrival rate with its Wilson 95 % interval,
+the median time to arrival (over the runs that arrived), the median closest approach, the
+median time in the low-controllability zone (|AWA| < 30 deg) and the mean number of solver
+fallbacks; for every cell and pair of controllers ``(a, b)`` of the study, the paired
+differences ``a - b`` over the seeds (every controller meets the same wind, boat and sensor
+noise on a seed) with percentile-bootstrap intervals, and which controller is better on each
+metric and whether the interval excludes 0. For a study with a ``[matrix]``, the arrival
+rate is also pooled per level of each axis.
+
+:func:`write_report` writes ``report.md``, ``report.html`` (self-contained: styles inline,
+figures embedded as base64 PNG, no external resource), ``report_cells.csv``,
+``report_paired.csv``, ``report_factors.csv`` and ``report.json`` (strict JSON, one record
+per cell and controller).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from sailnav.io import atomic_path, atomic_write_text, dumps_json
+from sailnav.study.stats import paired_difference, wilson_interval
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from sailnav.study.study import StudyResult
+
+__all__ = [
+    "REPORT_METRICS",
+    "cell_table",
+    "factor_table",
+    "html_report",
+    "json_summary",
+    "markdown_report",
+    "paired_cells",
+    "verdict_table",
+    "write_report",
+]
+
+REPORT_METRICS: dict[str, tuple[str, str, str]] = {
+    "arrived": ("higher", "", "arrived (share of runs)"),
+    "arrival_time": ("lower", "s", "time to arrival (runs that arrived)"),
+    "min_distance": ("lower", "m", "closest approach"),
+    "time_low_controllability": ("lower", "s", "time with |AWA| < 30 deg"),
+    "fallbacks": ("lower", "", "solver fallbacks"),
+}
+"""Metrics of the report: which direction is better, unit, description."""
+
+_FAIL = ("capsized", "nonfinite", "left_domain", "error", "timed_out")
+
+
+def _factors(res: StudyResult) -> dict[str, dict[str, str]]:
+    out: dict[str, dict[str, str]] = {}
+    for c in res.study["cells"]:
+        out.setdefault(c["scenario"], dict(c.get("factors") or {}))
+    return out
+
+
+def _axes(res: StudyResult) -> list[str]:
+    m = res.study["study"].get("matrix")
+    return [a["name"] for a in m["axes"]] if m else []
+
+
+def _conf(res: StudyResult) -> float:
+    return float(res.study["study"]["statistics"]["confidence"])
+
+
+def _median(values: np.ndarray) -> float:
+    v = values[np.isfinite(values)]
+    return float(np.median(v)) if v.size else float("nan")
+
+
+def cell_table(res: StudyResult) -> pd.DataFrame:
+    """One row per (cell, controller): runs, arrivals, arrival rate [Wilson CI], medians.
+
+    ``runs``: runs of the cell; ``n``: those that produced metrics (not ``error`` or
+    ``timed_out``); ``arrived``: runs that reached the goal (every mark of a mission);
+    ``arrival_rate`` = arrived / n with its Wilson interval; ``arrival_time_median`` over the
+    runs that arrived; ``min_distance_median``, ``zone_time_median``
+    (``time_low_controllability``) and ``fallbacks_mean`` over the ``n`` runs;
+    ``failed``: capsized, diverged, raised or timed out.
+    """
+    import pandas as pd
+
+    conf = _conf(res)
+    facs = _factors(res)
+    axes = _axes(res)
+    rows = []
+    for s in res.scenarios:
+        for c in res.controllers:
+            sub = res.select(s, c)
+            status = [str(v) for v in sub.status.values]
+            arr = res.metric(s, c, "arrived")
+            ok = np.isfinite(arr)
+            n, k = int(ok.sum()), int(np.sum(arr[ok] > 0.5))
+            lo, hi = wilson_interval(k, n, conf)
+            at = res.metric(s, c, "arrival_time")
+            at = at[np.isfinite(at) & (arr > 0.5)]
+
+
+            fb = res.metric(s, c, "fallbacks")
+            fb = fb[np.isfinite(fb)]
+            row = {"cell": s, **{a: facs.get(s, {}).get(a, "") for a in axes},
+                   "controller": c, "runs": len(status), "n": n, "arrived": k,
+                   "arrival_rate": k / n if n else float("nan"), "arrival_lo": lo,
+                   "arrival_hi": hi,
+                   "arrival_time_median": float(np.median(at)) if at.size else float("nan"),
+                   "min_distance_median": _median(res.metric(s, c, "min_distance")),
+                   "zone_time_median": _median(res.metric(s, c,
+                                                           "time_low_controllability")),
+                   "fallbacks_mean": float(fb.mean()) if fb.size else float("nan"),
+                   "failed": int(sum(st in _FAIL for st in status))}
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def paired_cells(res: StudyResult, metrics: Sequence[str] = tuple(REPORT_METRICS)
+                 ) -> pd.DataFrame:
+    """Paired differences ``a - b`` per cell, pair and metric, with bootstrap intervals.
+
+    Pairs are the seeds both controllers ran with finite values (for ``arrival_time``: the
+    seeds on which both arrived). ``better``: the controller the mean difference favours
+    (``"tie"`` at 0, empty without pairs); ``excludes_zero``: the interval of the mean lies
+    on one side of 0.
+    """
+    import pandas as pd
+
+    st = res.study["study"]["statistics"]
+    rows = []
+    for s in res.scenarios:
+        for a, b in res.pairs():
+            sa, sb = res.select(s, a), res.select(s, b)
+            common = np.intersect1d(sa.seed_index.values, sb.seed_index.values)
+            ia = np.searchsorted(sa.seed_index.values, common)
+            ib = np.searchsorted(sb.seed_index.values, common)
+            for m in metrics:
+                va, vb = res.metric(s, a, m)[ia], res.metric(s, b, m)[ib]
+                if m == "arrival_time":
+                    both = (res.metric(s, a, "arrived")[ia] > 0.5) & (
+                        res.metric(s, b, "arrived")[ib] > 0.5)
+                    va, vb = np.where(both, va, np.nan), np.where(both, vb, np.nan)
+                d = paired_difference(va, vb, seed=st["seed"], label=f"report/{s}/{a}-{b}/{m}",
+                                      n_boot=st["bootstrap"], confidence=st["confidence"])
+                mean, lo, hi = d["mean"], d["mean_lo"], d["mean_hi"]
+                higher = REPORT_METRICS.get(m, ("lower",))[0] == "higher"
+                if not np.isfinite(mean):
+                    better = ""
+                elif mean == 0:
+                    better = "tie"
+                else:
+                    better = a if (mean > 0) == higher else b
+                excl = bool(np.isfinite(lo) and np.isfinite(hi) and (lo > 0 or hi < 0))
+                rows.append({"cell": s, "a": a, "b": b, "metric": m, "n": d["n"],
+                             "mean": mean, "lo": lo, "hi": hi, "median": d["median"],
+                             "better": better, "excludes_zero": excl})
+    cols = ["cell", "a", "b", "metric", "n", "mean", "lo", "hi", "median", "better",
+            "excludes_zero"]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def verdict_table(paired: pd.DataFrame) -> pd.DataFrame:
+    """Cell by cell and pair: for each metric, the better controller, ``*`` if CI excludes 0.
+
+    A cell reads e.g. ``aware*`` (aware better, interval excludes 0), ``baseline`` (better on
+    average, interval includes 0), ``tie`` or ``-`` (no pairs).
+    """
+    import pandas as pd
+
+    rows = []
+    for (cell, a, b), grp in paired.groupby(["cell", "a", "b"], sort=False):
+        row = {"cell": cell, "pair": f"{a} - {b}"}
+        for _, r in grp.iterrows():
+            row[r.metric] = (r.better + ("*" if r.excludes_zero else "")) if r.better else "-"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def factor_table(res: StudyResult, cells: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Arrival rate pooled per matrix axis level and controller (Wilson interval).
+
+    Empty for a study without ``[matrix]``; the extra (non-matrix) cells are left out.
+    """
+    import pandas as pd
+
+    cells = cell_table(res) if cells is None else cells
+    conf = _conf(res)
+    rows = []
+    for ax in _axes(res):
+        sub = cells[cells[ax] != ""]
+        for level in dict.fromkeys(sub[ax]):
+            for c in res.controllers:
+                g = sub[(sub[ax] == level) & (sub.controller == c)]
+                n, k = int(g.n.sum()), int(g.arrived.sum())
+                lo, hi = wilson_interval(k, n, conf)
+                rows.append({"axis": ax, "level": level, "controller": c, "n": n,
+                             "arrived": k, "arrival_rate": k / n if n else float("nan"),
+                             "arrival_lo": lo, "arrival_hi": hi})
+    return pd.DataFrame(rows, columns=["axis", "level", "controller", "n", "arrived",
+                                       "arrival_rate", "arrival_lo", "arrival_hi"])
+
+
+# ------------------------------------------------------------------------ formatting
+def _f(v: Any, nd: int = 1) -> str:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    return "n/a" if not np.isfinite(x) else f"{x:.{nd}f}"
+
+
+def _rate(r: Any) -> str:
+    if not r.n:
+        return "n/a"
+    return f"{r.arrived}/{r.n} = {100 * r.arrival_rate:.0f} % [{100 * r.arrival_lo:.0f}, " \
+           f"{100 * r.arrival_hi:.0f}]"
+
+
+def _cell_rows(cells: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
+    head = ["cell", "controller", "arrived [95 % CI]", "t arrival (s)", "closest (m)",
+            "zone (s)", "fallbacks", "failed"]
+    body = [[r.cell, r.controller, _rate(r), _f(r.arrival_time_median),
+             _f(r.min_distance_median, 2), _f(r.zone_time_median), _f(r.fallbacks_mean, 2),
+             str(r.failed)] for r in cells.itertuples()]
+    return head, body
+
+
+def _paired_rows(paired: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
+    head = ["cell", "a - b", "metric", "n", "mean [95 % CI]", "better", "CI excludes 0"]
+    body = [[r.cell, f"{r.a} - {r.b}", r.metric, str(r.n),
+             f"{_f(r.mean, nd)} [{_f(r.lo, nd)}, {_f(r.hi, nd)}]",
+             r.better or "-", "yes" if r.excludes_zero else "no"]
+            for r in paired.itertuples()
+            for nd in [3 if r.metric == "arrived" else 2]]
+    return head, body
+
+
+def _md_table(head: list[str], body: list[list[str]]) -> list[str]:
+    esc = [[str(x).replace("|", "\\|") for x in row] for row in body]
+    return (["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+            + ["| " + " | ".join(row) + " |" for row in esc])
+
+
+def _intro(res: StudyResult) -> list[str]:
+    spec = res.study["study"]
+    st = spec["statistics"]
+    ds = res.ensemble
+    n_seeds = int(ds.seed_index.max()) + 1 if ds.sizes["run"] else 0
+    conf = int(round(100 * st["confidence"]))
+    return [f"{spec.get('description') or ''}".strip(),
+            f"{len(res.scenarios)} cells x {len(res.controllers)} controllers x {n_seeds} "
+            f"paired seeds = {ds.sizes['run']} runs (study seed {spec['seed']}). Arrival "
+            f"rate with its Wilson {conf} % interval; time to arrival: median over the runs "
+            "that arrived; closest approach, zone time (|AWA| < 30 deg): medians; "
+            "fallbacks: mean per run. Paired differences a - b over the seeds, mean with "
+            f"its {conf} % percentile-bootstrap interval ({st['bootstrap']} resamples, "
+            f"seed {st['seed']}); time to arrival over the seeds on which both arrived. "
+            "Verdicts: the controller the mean difference favours, '*' when the interval "
+            "excludes 0."]
+
+
+def markdown_report(res: StudyResult, cells: pd.DataFrame | None = None,
+                    paired: pd.DataFrame | None = None) -> str:
+    """The report as Markdown: verdicts, per-level arrival, per-cell table, differences."""
+    cells = cell_table(res) if cells is None else cells
+    paired = paired_cells(res) if paired is None else paired
+    spec = res.study["study"]
+    lines = [f"# Report: study {spec['name']}", ""]
+    lines += [p for p in _intro(res) if p] + [""]
+    lines += ["## Verdicts (cell by cell: better controller per metric, * = CI excludes 0)",
+              ""]
+    verd = verdict_table(paired)
+    if len(verd):
+        head = list(verd.columns)
+        lines += _md_table(head, [[str(r[h]) for h in head] for _, r in verd.iterrows()])
+    lines.append("")
+    fac = factor_table(res, cells)
+    if len(fac):
+        lines += ["## Arrival rate per factor level (pooled over the other factors)", ""]
+        lines += _md_table(["axis", "level", "controller", "arrived [95 % CI]"],
+                           [[r.axis, r.level, r.controller, _rate(r)]
+                            for r in fac.itertuples()])
+        lines.append("")
+    lines += ["## Per cell", ""]
+    lines += _md_table(*_cell_rows(cells))
+    lines += ["", "## Paired differences", ""]
+    lines += _md_table(*_paired_rows(paired))
+    lines.append("")
+    return "\n".join(lines)
+
+
+def _png_data_uri(fig: Any) -> str:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def _html_table(head: list[str], body: list[list[str]], shade: int | None = None,
+                rates: list[float] | None = None) -> str:
+    out = ["<table><thead><tr>"
+           + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr></thead><tbody>"]
+    for i, row in enumerate(body):
+        tds = []
+        for j, x in enumerate(row):
+            style = ""
+            if shade is not None and j == shade and rates is not None \
+                    and np.isfinite(rates[i]):
+                r = float(rates[i])
+                style = f' style="background: hsl({120 * r:.0f}, 70%, 80%)"'
+            tds.append(f"<td{style}>{html.escape(str(x))}</td>")
+        out.append("<tr>" + "".join(tds) + "</tr>")
+    out.append("</tbody></table>")
+    return "\n".join(out)
+
+
+_CSS = ("body{font-family:sans-serif;margin:1.5em;max-width:1400px}"
+        "table{border-collapse:collapse;margin:0.5em 0 1.5em;font-size:13px}"
+        "th,td{border:1px solid #bbb;padding:2px 6px;text-align:left}"
+        "th{background:#eee;position:sticky;top:0}img{max-width:100%}"
+        "p.note{color:#444;max-width:60em}")
+
+
+def html_report(res: StudyResult, cells: pd.DataFrame | None = None,
+                paired: pd.DataFrame | None = None, figures: bool = True) -> str:
+    """A self-contained HTML page: styles inline, figures as base64 PNG, no external link."""
+    cells = cell_table(res) if cells is None else cells
+    paired = paired_cells(res) if paired is None else paired
+    spec = res.study["study"]
+    title = f"Report: study {spec['name']}"
+    parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+             f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>",
+             f"<h1>{html.escape(title)}</h1>"]
+    parts += [f'<p class="note">{html.escape(p)}</p>' for p in _intro(res) if p]
+    if figures and len(cells):
+        from sailnav.viz._mpl import pyplot
+        from sailnav.viz.study_plots import plot_arrival_heatmap, plot_cell_heatmap
+
+        plt = pyplot()
+        parts.append("<h2>Arrival rate (cells x controllers)</h2>")
+        fig = plot_arrival_heatmap(cells, res.controllers)
+        parts.append(f'<img alt="arrival rate heat map" src="{_png_data_uri(fig)}">')
+        plt.close(fig)
+        parts.append("<h2>Median time to arrival (s, runs that arrived)</h2>")
+        fig = plot_cell_heatmap(cells, res.controllers, "arrival_time_median",
+                                "median time to arrival (s)", fmt="{:.0f}")
+        parts.append(f'<img alt="time to arrival heat map" src="{_png_data_uri(fig)}">')
+        plt.close(fig)
+    verd = verdict_table(paired)
+    if len(verd):
+        parts.append("<h2>Verdicts (better controller per metric; * = CI excludes 0)</h2>")
+        head = list(verd.columns)
+        parts.append(_html_table(head, [[str(r[h]) for h in head]
+                                        for _, r in verd.iterrows()]))
+    fac = factor_table(res, cells)
+    if len(fac):
+        parts.append("<h2>Arrival rate per factor level (pooled over the other factors)</h2>")
+        parts.append(_html_table(["axis", "level", "controller", "arrived [95 % CI]"],
+                                 [[r.axis, r.level, r.controller, _rate(r)]
+                                  for r in fac.itertuples()], shade=3,
+                                 rates=list(fac.arrival_rate)))
+    parts.append("<h2>Per cell</h2>")
+    head, body = _cell_rows(cells)
+    parts.append(_html_table(head, body, shade=2, rates=list(cells.arrival_rate)))
+    parts.append("<h2>Paired differences</h2>")
+    parts.append(_html_table(*_paired_rows(paired)))
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def json_summary(res: StudyResult, cells: pd.DataFrame | None = None,
+                 paired: pd.DataFrame | None = None) -> str:
+    """Strict JSON: the study's labels and one record per (cell, controller).
+
+    Each record holds the cell's factors, the columns of :func:`cell_table` and ``paired``:
+    this controller's differences against each other controller it is paired with (sign:
+    this minus the other, so ``better`` and ``excludes_zero`` read from its side).
+    """
+    cells = cell_table(res) if cells is None else cells
+    paired = paired_cells(res) if paired is None else paired
+    spec = res.study["study"]
+    axes = _axes(res)
+    records = []
+    for r in cells.to_dict(orient="records"):
+        rec = {"cell": r["cell"], "controller": r["controller"],
+               "factors": {a: r[a] for a in axes if r.get(a)},
+               **{k: v for k, v in r.items() if k not in ("cell", "controller", *axes)}}
+        comps = []
+        for p in paired[paired.cell == r["cell"]].to_dict(orient="records"):
+            if r["controller"] not in (p["a"], p["b"]):
+                continue
+            sign = 1.0 if p["a"] == r["controller"] else -1.0
+            lo, hi = sign * p["lo"], sign * p["hi"]
+            comps.append({"other": p["b"] if sign > 0 else p["a"], "metric": p["metric"],
+                          "n": int(p["n"]), "mean": sign * p["mean"],
+                          "lo": min(lo, hi), "hi": max(lo, hi), "better": p["better"],
+                          "excludes_zero": bool(p["excludes_zero"])})
+        rec["paired"] = comps
+        records.append(rec)
+    doc = {"study": spec["name"], "confidence": spec["statistics"]["confidence"],
+           "axes": axes, "controllers": res.controllers, "cells": res.scenarios,
+           "metrics": {k: {"better": v[0], "unit": v[1], "description": v[2]}
+                       for k, v in REPORT_METRICS.items()},
+           "records": records}
+    return dumps_json(doc, indent=1)
+
+
+def write_report(res: StudyResult, out: str | Path, figures: bool = True) -> dict[str, Path]:
+    """Write the report files into ``out`` (atomically) and return their paths."""
+    out = Path(out)
+    cells = cell_table(res)
+    paired = paired_cells(res)
+    files = {"markdown": out / "report.md", "html": out / "report.html",
+             "cells": out / "report_cells.csv", "paired": out / "report_paired.csv",
+             "factors": out / "report_factors.csv", "json": out / "report.json"}
+    for key, table in (("cells", cells), ("paired", paired),
+                       ("factors", factor_table(res, cells))):
+        with atomic_path(files[key]) as tmp:
+            table.to_csv(tmp, index=False)
+    atomic_write_text(files["markdown"], markdown_report(res, cells, paired))
+    atomic_write_text(files["html"], html_report(res, cells, paired, figures=figures))
+    atomic_write_text(files["json"], json_summary(res, cells, paired))
+    return files

@@ -1,0 +1,172 @@
+"""The study report: Wilson intervals, paired bootstrap coverage, Markdown/CSV/HTML/JSON."""
+
+from __future__ import annotations
+
+import json
+import math
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sailnav.study import study as study_mod
+from sailnav.study.spec import load_study
+from sailnav.study.stats import paired_difference, wilson_interval
+from sailnav.study.study import gather
+
+DATA = Path(__file__).parent / "data"
+TINY = DATA / "tiny_scenario.toml"
+
+
+# ------------------------------------------------------------------ statistics
+def test_wilson_interval_known_values():
+    # 8 of 10 at 95 %: the textbook Wilson score interval (0.4902, 0.9433)
+    lo, hi = wilson_interval(8, 10, 0.95)
+    z = 1.959963984540054
+    p, n = 0.8, 10
+    c = (p + z * z / (2 * n)) / (1 + z * z / n)
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    assert lo == pytest.approx(c - h, abs=1e-12) and hi == pytest.approx(c + h, abs=1e-12)
+    assert (round(lo, 4), round(hi, 4)) == (0.4902, 0.9433)
+    # 0 of n: [0, z^2 / (n + z^2)]
+    lo, hi = wilson_interval(0, 10, 0.95)
+    assert lo == 0.0 and hi == pytest.approx(z * z / (10 + z * z), abs=1e-12)
+    lo, hi = wilson_interval(10, 10, 0.95)
+    assert hi == 1.0 and lo == pytest.approx(10 / (10 + z * z), abs=1e-12)
+    assert all(math.isnan(v) for v in wilson_interval(0, 0))
+    with pytest.raises(ValueError):
+        wilson_interval(3, 2)
+
+
+def test_paired_bootstrap_interval_covers_the_true_mean_difference():
+    rng = np.random.default_rng(7)
+    true = 0.7
+    hits, n_rep = 0, 300
+    for i in range(n_rep):
+        base = rng.normal(10.0, 3.0, size=40)            # shared by the pair (the seed)
+        a = base + true + rng.normal(0.0, 1.0, size=40)
+        b = base + rng.normal(0.0, 1.0, size=40)
+        d = paired_difference(a, b, seed=0, label=f"rep{i}", n_boot=1000)
+        hits += d["mean_lo"] <= true <= d["mean_hi"]
+    assert hits / n_rep >= 0.88, hits / n_rep
+    # pairing matters: the paired interval is far narrower than the spread of the runs
+    assert d["mean_hi"] - d["mean_lo"] < 1.5
+
+
+# ------------------------------------------------------------------ the report
+def _fake_study(tmp_path: Path):
+    text = f"""
+name = "rep"
+n_seeds = 12
+pairs = [["good", "bad"]]
+[[controllers]]
+kind = "los"
+label = "good"
+[[controllers]]
+kind = "los"
+label = "bad"
+los = {{ corridor = 4.0 }}
+[matrix]
+base = "{TINY}"
+[[matrix.axes]]
+name = "wind"
+levels = [{{ name = "w1" }}, {{ name = "w2", overrides = {{ wind = {{ speed = 5.0 }} }} }}]
+[[scenarios]]
+path = "{TINY}"
+name = "extra"
+[output]
+keep = ["x", "y"]
+"""
+    p = tmp_path / "rep.toml"
+    p.write_text(text)
+    return load_study(p)
+
+
+def _records(st, tmp_path: Path, write: bool = False):
+    rng = np.random.default_rng(3)
+    recs = []
+    for t in st.tasks():
+        good = t.controller == "good"
+        arrived = bool(rng.random() < (0.9 if good else 0.2))
+        metrics = {"arrived": float(arrived),
+                   "arrival_time": (40.0 if good else 50.0) + rng.random() if arrived
+                   else float("nan"),
+                   "min_distance": (1.0 if good else 6.0) + rng.random(),
+                   "final_distance": 5.0, "time_low_controllability": 0.0,
+                   "fallbacks": float(rng.integers(0, 2))}
+        rec = {**study_mod._base_record(t), "status": "arrived" if arrived else "completed",
+               "message": "", "error": "", "metrics": metrics, "events": {},
+               "trajectory": {"time_step": t.time_step, "n": 3,
+                              "vars": {"x": [0.0, 1.0, float(t.seed_index)],
+                                       "y": [0.0, 0.5, float("nan")]}}}
+        recs.append(rec)
+        if write:
+            study_mod._write_record(tmp_path, rec)
+    return recs
+
+
+class _Collect(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.imgs, self.links, self.tags = [], [], []
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        self.tags.append(tag)
+        if tag == "img":
+            self.imgs.append(a.get("src", ""))
+        for k in ("href", "src"):
+            if k in a and tag != "img":
+                self.links.append(a[k])
+
+
+def test_report_files(tmp_path):
+    st = _fake_study(tmp_path)
+    res = gather(st, _records(st, tmp_path))
+    files = res.report(tmp_path / "out")
+    for f in files.values():
+        assert f.exists(), f
+    page = files["html"].read_text()
+    p = _Collect()
+    p.feed(page)
+    p.close()
+    assert "table" in p.tags and len(p.imgs) >= 1
+    assert all(src.startswith("data:image/png;base64,") for src in p.imgs)
+    assert p.links == []  # nothing to fetch: opens offline
+    assert "http://" not in page and "https://" not in page
+    # strict JSON, one record per (cell, controller)
+    doc = json.loads(files["json"].read_text(),
+                     parse_constant=lambda c: pytest.fail(f"non-strict JSON constant {c}"))
+    assert len(doc["records"]) == 3 * 2
+    assert {(r["cell"], r["controller"]) for r in doc["records"]} == {
+        (c, k) for c in ("w1", "w2", "extra") for k in ("good", "bad")}
+    rec = next(r for r in doc["records"] if r["cell"] == "w2" and r["controller"] == "bad")
+    assert rec["factors"] == {"wind": "w2"}
+    arr = next(c for c in rec["paired"] if c["metric"] == "arrived")
+    assert arr["other"] == "good" and arr["mean"] < 0 and arr["better"] == "good"
+    assert arr["excludes_zero"] and arr["hi"] < 0
+    # the cell table: rates and Wilson intervals from the counts
+    import pandas as pd
+    cells = pd.read_csv(files["cells"])
+    row = cells[(cells.cell == "w1") & (cells.controller == "good")].iloc[0]
+    assert row.n == 12 and 0 <= row.arrived <= 12
+    assert (row.arrival_lo, row.arrival_hi) == pytest.approx(
+        wilson_interval(int(row.arrived), 12))
+    md = files["markdown"].read_text()
+    assert "| w1 | good - bad | good* |" in md
+    assert "## Arrival rate per factor level" in md
+    fac = pd.read_csv(files["factors"])
+    assert set(fac.level) == {"w1", "w2"} and fac.n.max() == 12
+
+
+def test_gather_reads_slim_records_from_disk(tmp_path):
+    st = _fake_study(tmp_path)
+    full = _records(st, tmp_path, write=True)
+    slim = study_mod.load_records(tmp_path, st.tasks(), slim=True)
+    assert all("trajectory" not in r for r in slim.values())
+    a = gather(st, full).ensemble
+    b = gather(st, [slim[t.run_id] for t in st.tasks()], tmp_path).ensemble
+    np.testing.assert_array_equal(a.x.values, b.x.values)
+    np.testing.assert_array_equal(a.y.values, b.y.values)
+    np.testing.assert_array_equal(a.min_distance.values, b.min_distance.values)

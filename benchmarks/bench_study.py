@@ -5,15 +5,25 @@ Usage::
     python benchmarks/bench_study.py                 # first 20 seeds (60 runs), extrapolated
     python benchmarks/bench_study.py --seeds 200     # the full study (600 runs)
     python benchmarks/bench_study.py --skip-dask
+    python benchmarks/bench_study.py --profile-only   # where a run's time goes, memory
+    python benchmarks/bench_study.py --study studies/robustness.toml --seeds 1 --skip-dask
 
-Targets (issue 7): the 600 runs of 45 s in <= 15 min wall on this 2-core machine; a Dask
-LocalCluster with 2 workers within 15 % of the local pool. With ``--seeds N < 200`` the
+Targets: the 600 runs of 45 s in <= 300 s wall on this 2-core machine (earlier: 15 min; 547 s
+measured before the robustness matrix); a Dask LocalCluster with 2 workers within 15 % of the
+local pool; a worker <= 1 GB RSS; the driver <= 500 MB for 10 000 runs. With ``--seeds N < 200`` the
 figures are measured on the first N seeds (the same runs as the full study's first N) and
 extrapolated: ``T_600 = (time to the first finished run) + 599 / (steady completion rate)``,
 the rate taken from the completion times of the run records after the first.
 
 "Workers busy" is the summed run time over (workers x wall): the executor's own overhead,
 independent of how fast the runs themselves are (which varies with the machine's other load).
+
+Also prints (``--profile``, on by default): a cProfile of one warm run of the comparison
+case per controller, split into the NLP solver call and the rest of the loop (sensors,
+plant, reference, recorder, metrics); the peak RSS of the pool's workers and of the driver
+(``getrusage``); runs per core-second (finished runs / (wall x workers), and / the
+workers' CPU seconds); and the driver's memory for 10 000 runs (slim records kept in
+memory, measured with tracemalloc on copies of a real record, plus the ensemble arrays).
 
 Also prints the headline: paired differences in final distance and in time in the
 low-controllability zone (aware - baseline, aware - los, baseline - los), 95 % bootstrap
@@ -24,9 +34,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import shutil
 import tempfile
 import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +53,83 @@ STUDY = ROOT / "studies" / "comparison_200.toml"
 FULL_RUNS = 600
 
 
+def _profile(study) -> None:
+    """cProfile one warm run per controller kind: the solver call against the rest."""
+    import cProfile
+    import pstats
+
+    from sailnav.study.closedloop import run
+
+    seen = set()
+    for c in study.cells:
+        if c.kind in seen:
+            continue
+        seen.add(c.kind)
+        run(c.scenario, study.seeds[0])  # warm: the worker's solver is built once
+        pr = cProfile.Profile()
+        t0 = time.process_time()
+        pr.enable()
+        res = run(c.scenario, study.seeds[1])
+        pr.disable()
+        cpu = time.process_time() - t0
+        stats = pstats.Stats(pr).stats  # (file, line, name) -> (cc, nc, tt, ct, callers)
+
+        def cum(file_end: str, name: str, stats=stats) -> float:
+            return sum(v[3] for k, v in stats.items()
+                       if k[0].endswith(file_end) and k[2] == name)
+
+        total = cum("loop/run.py", "run")
+        solve = cum("control/nmpc.py", "_solve")
+        parts = {"controller step (all)": cum("control/nmpc.py", "step")
+                 + cum("control/los.py", "step"),
+                 "NLP solve (solver call, warm start, stats)": solve,
+                 "plant integration": cum("sim/simulate.py", "advance"),
+                 "sensors": cum("sensing/sensors.py", "observe"),
+                 "recorder": cum("loop/recorder.py", "add"),
+                 "metrics + data (from_records)": cum("study/result.py", "from_records"),
+                 "plant model for the run": cum("study/cache.py", "plant")}
+        n = len(res.data.time)
+        print(f"[profile {c.controller}] one warm run, {n} steps: {cpu:.2f} CPU s "
+              f"({1000 * cpu / n:.1f} ms/step); under cProfile {total:.2f} s")
+        for k, v in parts.items():
+            print(f"    {k:44s} {v:6.3f} s  {100 * v / max(total, 1e-9):5.1f} %")
+        print(f"    {'outside the NLP solve':44s} {total - solve:6.3f} s  "
+              f"{100 * (total - solve) / max(total, 1e-9):5.1f} %")
+
+
+def _driver_memory(out: Path, study, n_runs: int = 10_000) -> None:
+    """The driver's memory for ``n_runs`` runs: slim records in memory + ensemble arrays."""
+    from sailnav.study.study import _slim
+
+    files = sorted((out / "runs").glob("*.json"))
+    if not files:
+        return
+    rec = _slim(json.loads(files[0].read_text()))
+    text = json.dumps(rec)
+    tracemalloc.start()
+    kept = {f"r{i}": json.loads(text) for i in range(n_runs)}
+    records_mb = tracemalloc.get_traced_memory()[0] / 2**20
+    tracemalloc.stop()
+    del kept
+    t_max = max(float(c.scenario.duration) for c in study.cells)
+    grid = int(t_max / study.spec.output.time_step) + 1
+    ens_mb = n_runs * grid * len(study.spec.output.keep) * 8 / 2**20
+    print(f"driver memory for {n_runs} runs of {study.name}: slim records {records_mb:.0f} "
+          f"MB + ensemble arrays ({grid} x {len(study.spec.output.keep)} per run) "
+          f"{ens_mb:.0f} MB = {records_mb + ens_mb:.0f} MB (target <= 500 MB); trajectories "
+          "are read back from the record files one at a time")
+
+
+def _rss() -> str:
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    return (f"peak RSS: largest worker {kids.ru_maxrss / 1024:.0f} MB (target <= 1024 MB), "
+            f"driver {me.ru_maxrss / 1024:.0f} MB; workers' CPU "
+            f"{kids.ru_utime + kids.ru_stime:.1f} s")
+
+
 def _measure(label: str, study, out: Path, n_seeds: int, workers: int, **kw) -> dict:
+    k0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.time()
     p0 = time.perf_counter()
     res = run_study(study, out, n_seeds=n_seeds, progress=True, figures=False, **kw)
@@ -63,7 +151,13 @@ def _measure(label: str, study, out: Path, n_seeds: int, workers: int, **kw) -> 
         print(f"    {c:9s} closed-loop wall per run: median {np.median(w):.2f} s, "
               f"max {np.max(w):.2f} s")
     print(f"    -> 600 runs: {'measured' if n >= FULL_RUNS else 'extrapolated'} "
-          f"{(wall if n >= FULL_RUNS else est) / 60:.1f} min (target <= 15 min)")
+          f"{(wall if n >= FULL_RUNS else est) / 60:.1f} min (target <= 5 min)")
+    k1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (k1.ru_utime + k1.ru_stime) - (k0.ru_utime + k0.ru_stime)
+    print(f"    throughput: {n / (wall * workers):.3f} runs per core-second of wall "
+          f"({n} runs / ({wall:.1f} s x {workers})); {n / max(cpu, 1e-9):.3f} runs per "
+          f"CPU-second of the workers ({cpu:.1f} s)")
+    print(f"    {_rss()}")
     return {"wall": wall, "rate": rate, "est": wall if n >= FULL_RUNS else est, "result": res,
             "per_core": per_core, "busy": busy}
 
@@ -93,9 +187,23 @@ def main() -> None:
     ap.add_argument("--dask-first", action="store_true",
                     help="run the Dask measurement before the local pool (order effects)")
     ap.add_argument("--out", default=None, help="keep the outputs here (default: temp)")
+    ap.add_argument("--study", default=str(STUDY), help="study file (default: comparison_200)")
+    ap.add_argument("--no-profile", action="store_true", help="skip the one-run profile")
+    ap.add_argument("--profile-only", action="store_true",
+                    help="only the profile and the memory figures (a few runs)")
     args = ap.parse_args()
 
-    study = load_study(STUDY)
+    study = load_study(args.study)
+    if not args.no_profile:
+        _profile(study)
+    if args.profile_only:
+        tmp = Path(tempfile.mkdtemp(prefix="bench_study_mem_"))
+        run_study(study, tmp, n_seeds=1, progress=False, write=False,
+                  executor=LocalPool(workers=args.workers or available_cores()))
+        print(_rss())
+        _driver_memory(tmp, load_study(ROOT / "studies" / "robustness.toml"))
+        shutil.rmtree(tmp, ignore_errors=True)
+        return
     workers = args.workers or available_cores()
     n = min(args.seeds, len(study.seeds))
     print(f"study {study.name}: first {n} of {len(study.seeds)} seeds x "
@@ -144,6 +252,8 @@ def main() -> None:
               f"(busy fraction) ratio {dask['busy'] / local['busy']:.3f}")
         same = _same_records(base / "local", base / "dask")
         print(f"identical records (timing metrics aside), local vs Dask: {same}")
+    _driver_memory(base / ("dask" if args.skip_local else "local"),
+                   load_study(ROOT / "studies" / "robustness.toml"))
     res = local["result"]
     print("\nheadline (paired over the same seeds; mean difference [95 % CI]):")
     print(res.headline())

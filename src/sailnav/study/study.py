@@ -399,7 +399,7 @@ def run_study(study: Study, out: str | Path, *, executor: Any = None,
     if write:
         draw = study.spec.output.figures if figures is None else figures
         try:
-            result.write(out, figures=draw)
+            result.write(out)  # the report's two heat maps are always embedded
             if draw:
                 result.plot(out / "figures")
         except OSError as exc:

@@ -195,9 +195,10 @@ def plot_cell_heatmap(cells: Any, controllers: list[str], column: str, label: st
     for i in range(len(names)):
         for j in range(len(controllers)):
             if np.isfinite(grid[i, j]):
+                r, g, b, _ = im.cmap(im.norm(grid[i, j]))
+                dark = 0.299 * r + 0.587 * g + 0.114 * b < 0.5
                 ax.text(j, i, fmt.format(grid[i, j]), ha="center", va="center", fontsize=7,
-                        color="white" if vmax is not None and vmin is not None
-                        and grid[i, j] < vmin + 0.45 * (vmax - vmin) else "black")
+                        color="white" if dark else "black")
     fig.colorbar(im, ax=ax, label=label, shrink=0.6)
     fig.tight_layout()
     if path is not None:

@@ -166,7 +166,8 @@ def tiny_result(tmp_path_factory):
 def test_outputs_of_a_tiny_study(tiny_result):
     st, out, res = tiny_result
     for name in ("ensemble.nc", "runs.csv", "summary.csv", "counts.csv", "paired.csv",
-                 "summary.md", "study.json"):
+                 "summary.md", "study.json", "report.md", "report.html", "report.json",
+                 "report_cells.csv", "report_paired.csv", "report_factors.csv"):
         assert (out / name).exists(), name
     for kind in ("ecdf", "boxes", "fan"):
         assert (out / "figures" / f"tiny_{kind}.png").exists()

@@ -98,6 +98,8 @@ def test_extra_cells_follow_the_matrix_and_a_level_may_change_the_file(tmp_path)
     (HEAD.replace(str(TINY), str(DATA / "missing.toml")) + AXES, "matrix.base", "not found"),
     (HEAD + "[[matrix.axes]]\nname = 'a'\nlevels = []\n", "matrix.axes.0.levels",
      "at least 1"),
+    (HEAD + AXES.replace('name = "sensing"', 'name = "controller"'), "matrix.axes.1.name",
+     "reserved"),
     (HEAD.split("[matrix]")[0], None, "no cell"),
 ])
 def test_bad_matrices_name_the_key(tmp_path, text, key, needle):

@@ -86,6 +86,7 @@ __all__ = [
     "MAX_ENSEMBLE_BYTES",
     "MAX_MATRIX_CELLS",
     "MAX_SEED",
+    "RESERVED_AXIS_NAMES",
     "Cell",
     "ControllerEntry",
     "ExecutionSpec",
@@ -174,6 +175,14 @@ class MatrixLevel(_Strict):
         return v
 
 
+RESERVED_AXIS_NAMES = ("cell", "controller", "scenario", "kind", "seed", "seed_index", "run",
+                       "runs", "n", "arrived", "arrival_rate", "arrival_lo", "arrival_hi",
+                       "arrival_time_median", "min_distance_median", "zone_time_median",
+                       "fallbacks_mean", "failed", "axis", "level", "metric", "factors",
+                       "paired")
+"""Names an axis may not take (they are columns of the report's tables)."""
+
+
 class MatrixAxis(_Strict):
     """A factor of the matrix: its name and its levels (names unique within the axis)."""
 
@@ -185,6 +194,9 @@ class MatrixAxis(_Strict):
     def _name(cls, v: str) -> str:
         if not _LEVEL.match(v):
             raise ValueError(f"axis name {v!r}: use {_LEVEL_RULE}")
+        if v in RESERVED_AXIS_NAMES:
+            raise ValueError(f"axis name {v!r} is reserved (a column of the report); not one "
+                             f"of {', '.join(RESERVED_AXIS_NAMES)}")
         return v
 
     @model_validator(mode="after")

@@ -135,6 +135,7 @@ def execute_run(task: RunTask) -> dict[str, Any]:
     """
     with _RUN_LOCK:  # one run at a time per process: CasADi solvers are not thread-safe
         t0 = time.perf_counter()
+        c0 = time.process_time()
         dataset = None
         try:
             from sailnav.study.closedloop import run
@@ -161,6 +162,7 @@ def execute_run(task: RunTask) -> dict[str, Any]:
         except Exception as exc:  # noqa: BLE001 - recorded, the study goes on
             rec = _error_record(task, exc, traceback.format_exc())
         rec["elapsed"] = time.perf_counter() - t0
+        rec["cpu"] = time.process_time() - c0  # this process's CPU seconds (load-independent)
         rec["worker"] = f"{socket.gethostname()}:{os.getpid()}"
         return {"record": rec, "dataset": dataset}
 

@@ -200,6 +200,8 @@ def _main(args: argparse.Namespace) -> int:
           f"{len(study.controller_names)} controller(s) x "
           f"{min(args.seeds or len(study.seeds), len(study.seeds))} seeds = {n_tasks} runs on "
           f"{where}; output {out}", flush=True)
+    records_before = 0 if args.fresh else sum(1 for _ in (out / "runs").glob("*.json")) \
+        if (out / "runs").is_dir() else 0
     t0 = time.perf_counter()
     try:
         with _sigterm_as_interrupt():
@@ -228,9 +230,10 @@ def _main(args: argparse.Namespace) -> int:
         from sailnav.study.executors import available_cores
 
         cores = 1 if args.workers == 0 else (args.workers or available_cores())
-        print(f"throughput: {n_tasks} runs / ({wall:.1f} s x {cores} worker(s)) = "
-              f"{n_tasks / max(wall * cores, 1e-9):.3f} runs per core-second (finished runs "
-              "reused from an earlier call count as done)")
+        ran = max(0, n_tasks - records_before)  # records found at the start were reused
+        print(f"throughput: {ran} runs executed / ({wall:.1f} s x {cores} worker(s)) = "
+              f"{ran / max(wall * cores, 1e-9):.3f} runs per core-second (wall, including "
+              "start-up and gathering; records reused from an earlier call not counted)")
     if len(counts) <= MAX_CONSOLE_ROWS:
         for _, r in counts.iterrows():
             print(f"  {r.scenario} [{r.controller}]: {r.runs} runs, {r.success} reached the "

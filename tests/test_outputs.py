@@ -287,7 +287,7 @@ def test_internal_errors_are_reported_without_a_traceback(monkeypatch, capsys):
 def test_sigterm_during_code_generation_leaves_no_temporary_folder(tmp_path):
     code = textwrap.dedent("""
         import sys, time
-        from sailnav.cli import terminate_as_interrupt
+        from sailnav.signals import terminate_as_interrupt
         from sailnav.control.compile import _build
 
         def generate(fname):

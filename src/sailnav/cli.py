@@ -13,13 +13,10 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
 import os
-import signal
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +24,7 @@ import numpy as np
 from sailnav.cliargs import number_arg, seed_arg
 from sailnav.errors import ConfigError, OutputError
 from sailnav.exitcodes import ExitCode
+from sailnav.signals import terminate_as_interrupt
 
 __all__ = ["main"]
 
@@ -248,31 +246,6 @@ def _parser() -> argparse.ArgumentParser:
     for name, (_, _, text) in _DELEGATED.items():
         sub.add_parser(name, help=text, add_help=False)
     return p
-
-
-class Terminated(KeyboardInterrupt):
-    """Raised in the main thread on SIGTERM, so that clean-up code runs as on Ctrl-C."""
-
-
-@contextlib.contextmanager
-def terminate_as_interrupt() -> Iterator[None]:
-    """Turn SIGTERM into :class:`Terminated` for the ``with`` block (main thread only).
-
-    Temporary folders, compiler processes, worker pools and partial files are then cleaned
-    up by the same ``finally`` blocks as after Ctrl-C.
-    """
-    def handler(signum: int, frame: object) -> None:
-        raise Terminated(f"signal {signum}")
-
-    try:
-        old = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
 
 
 def _dispatch(argv: list[str]) -> int:

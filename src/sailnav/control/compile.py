@@ -67,7 +67,7 @@ def _build(name: str, generate: object, salt: bytes, flags: tuple[str, ...]
     """Generate C code with ``generate(filename)`` and compile it into the cache.
 
     The code is generated in a temporary folder (``sailnav-cg-<pid>-*``, removed on return,
-    on an exception and, through :func:`sailnav.cli.terminate_as_interrupt`, on SIGTERM); a
+    on an exception and, through :func:`sailnav.signals.terminate_as_interrupt`, on SIGTERM); a
     library with the same hash already in the cache is returned without compiling.
     """
     cc = find_compiler()

@@ -24,19 +24,17 @@ A warning lists the runs whose share of solver fallbacks exceeds 20 %.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import math
 import os
-import signal
 import sys
 import time
 import traceback
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 from sailnav.errors import ConfigError
 from sailnav.exitcodes import FALLBACK_WARN_FRACTION, ExitCode
+from sailnav.signals import terminate_as_interrupt
 
 __all__ = ["MAX_CONSOLE_ROWS", "MAX_WORKERS", "study_main"]
 
@@ -96,23 +94,6 @@ def _check_flags(args: argparse.Namespace) -> str | None:
         return (f"--connect-timeout {args.connect_timeout}: must be a number of seconds in "
                 "(0, 3600]")
     return None
-
-
-@contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM ends the study like Ctrl-C: workers stopped, finished runs kept."""
-    def handler(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
-
-    try:
-        old = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
 
 
 def _fallback_warning(res: Any) -> str | None:
@@ -204,7 +185,7 @@ def _main(args: argparse.Namespace) -> int:
         if (out / "runs").is_dir() else 0
     t0 = time.perf_counter()
     try:
-        with _sigterm_as_interrupt():
+        with terminate_as_interrupt():
             res = run_study(study, out, workers=args.workers, scheduler=scheduler,
                             context=args.context, n_seeds=args.seeds,
                             progress=not args.no_progress, retry_failed=args.retry_failed,

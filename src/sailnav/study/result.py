@@ -270,8 +270,10 @@ class RunResult:
         ``rmse_path``: RMS over the control steps of the distance from the realised position
         to the nearest point of the nominal reference path (the polyline of the planned
         path); ``rmse_time``: RMS of the distance to the reference point of the same time.
-        Distances and arrival refer to the final goal, on the last leg; ``elapsed_time`` is
-        the arrival time at the final goal; ``legs_completed`` counts goals reached.
+        Arrival refers to the final goal; ``min_distance`` (closest approach) to the goal of
+        the leg sailed at the end (the final goal, unless a mission ended on an earlier leg);
+        ``final_distance`` to the final goal; ``elapsed_time`` is the arrival time at the
+        final goal; ``legs_completed`` counts goals reached.
         """
         ds = self.data
         t = ds.time.values
@@ -292,6 +294,7 @@ class RunResult:
         self.legs = [_leg_metrics(i, g, t, p, leg, dt, low, dist_path, fb, st, sp)
                      for i, g in enumerate(goals)]
         last = self.legs[-1]
+        current = self.legs[int(leg[-1])] if len(leg) else last  # the leg sailed at the end
         st, sp = st[np.isfinite(st)], sp[np.isfinite(sp)]
         m: dict[str, Any] = {
             "controller": controller,
@@ -302,7 +305,7 @@ class RunResult:
             "final_distance": float(np.hypot(*(p[-1] - [goals[-1]["x"], goals[-1]["y"]]))),
             "final_x": float(p[-1, 0]),
             "final_y": float(p[-1, 1]),
-            "min_distance": last["min_distance"],
+            "min_distance": current["min_distance"],
             "arrival_time": last["arrival_time"],
             "arrived": float(np.isfinite(last["arrival_time"])),
             "elapsed_time": last["arrival_time"],

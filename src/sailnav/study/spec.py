@@ -70,7 +70,6 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import (
     BaseModel,
-    ConfigDict,
     Field,
     ValidationError,
     field_validator,
@@ -79,6 +78,7 @@ from pydantic import (
 
 from sailnav.errors import ConfigError, clean_key, format_validation_error, load_toml
 from sailnav.model.yacht import STATE_NAMES
+from sailnav.schema import Strict
 from sailnav.study.scenario import Scenario, load_scenario
 
 __all__ = [
@@ -138,11 +138,9 @@ seconds (room for a first-run solver compile, and a run ten times slower than re
 StrictCount = Annotated[int, Field(strict=True)]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-class ScenarioEntry(_Strict):
+class ScenarioEntry(Strict):
     """A scenario of the study: its file and optional changes.
 
     ``path`` is relative to the study file. ``name`` (default: the scenario's own) labels
@@ -155,7 +153,7 @@ class ScenarioEntry(_Strict):
     overrides: dict[str, Any] = {}
 
 
-class MatrixLevel(_Strict):
+class MatrixLevel(Strict):
     """One level of a matrix axis: a name and what it changes.
 
     ``overrides`` are merged into the cell's scenario (nested tables merge); ``path``
@@ -183,7 +181,7 @@ RESERVED_AXIS_NAMES = ("cell", "controller", "scenario", "kind", "seed", "seed_i
 """Names an axis may not take (they are columns of the report's tables)."""
 
 
-class MatrixAxis(_Strict):
+class MatrixAxis(Strict):
     """A factor of the matrix: its name and its levels (names unique within the axis)."""
 
     name: str
@@ -208,7 +206,7 @@ class MatrixAxis(_Strict):
         return self
 
 
-class MatrixSpec(_Strict):
+class MatrixSpec(Strict):
     """A factorial matrix of scenario variants (see the module docstring).
 
     ``base``: the scenario file (relative to the study file); ``overrides``: applied to
@@ -242,7 +240,7 @@ class MatrixSpec(_Strict):
         return list(itertools.product(*[list(enumerate(a.levels)) for a in self.axes]))
 
 
-class ControllerEntry(_Strict):
+class ControllerEntry(Strict):
     """A controller of the study.
 
     ``kind`` is one of ``baseline``, ``aware``, ``los``; ``label`` (default: the kind)
@@ -261,7 +259,7 @@ class ControllerEntry(_Strict):
         return self.label or self.kind
 
 
-class OutputSpec(_Strict):
+class OutputSpec(Strict):
     """What the study keeps.
 
     ``keep``: per-step variables stored in the ensemble (dims run x time) on a common grid of
@@ -286,7 +284,7 @@ class OutputSpec(_Strict):
         return v
 
 
-class StatsSpec(_Strict):
+class StatsSpec(Strict):
     """Bootstrap settings: resamples, confidence level and the bootstrap's own seed."""
 
     bootstrap: Annotated[int, Field(strict=True, ge=100, le=100000)] = 2000
@@ -294,7 +292,7 @@ class StatsSpec(_Strict):
     seed: Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)] = 0
 
 
-class ExecutionSpec(_Strict):
+class ExecutionSpec(Strict):
     """How the runs execute (not part of what a run computes).
 
     ``run_timeout``: seconds a run may take before it is stopped and recorded as
@@ -304,7 +302,7 @@ class ExecutionSpec(_Strict):
     run_timeout: Annotated[float, Field(gt=0, le=7 * 86400, allow_inf_nan=False)] | None = None
 
 
-class StudySpec(_Strict):
+class StudySpec(Strict):
     """The study file's top level (see the module docstring)."""
 
     name: str

@@ -101,7 +101,12 @@ def ensure_writable(folder: str | Path, what: str = "--out") -> Path:
     sailnav.errors.OutputError
         Naming the folder, the option it came from and the operating system's reason.
     """
+    if not str(folder).strip():
+        raise OutputError(f"{what}: the output folder is empty; name a folder", path=folder)
     folder = Path(folder)
+    if "\x00" in str(folder):
+        raise OutputError(f"{what} {str(folder)!r}: a path cannot hold a NUL character",
+                          path=None)
     if folder.exists() and not folder.is_dir():
         raise OutputError(f"{what} {folder}: exists and is not a folder", path=folder)
     try:

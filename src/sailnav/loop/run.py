@@ -105,11 +105,13 @@ class Legs:
             return OnlineReference(online)
         return RolloutReference(nominal, sc.planner.timing, dtc)
 
-    def arrive(self, t: float, x: np.ndarray, wind: np.ndarray) -> str | None:
+    def arrive(self, t: float, x: np.ndarray,
+               wind_at: Callable[[float], np.ndarray]) -> str | None:
         """Record an arrival at ``t`` if ``x`` is inside the current goal; the action taken.
 
         Returns ``None`` (not inside, or already arrived and continuing), ``"stop"``,
-        ``"continue"`` or ``"next"`` (the reference of the next leg is then planned).
+        ``"continue"`` or ``"next"`` (the reference of the next leg is then planned, in the
+        wind ``wind_at(t)``).
         """
         g = self.goals[self.index]
         if np.isfinite(self.arrival_times[self.index]) or np.hypot(*(x[:2] - self.goal)) \
@@ -117,6 +119,7 @@ class Legs:
             return None
         self.arrival_times[self.index] = t
         if g.on_arrival == "next":
+            wind = wind_at(t)
             self.index += 1
             self.provider = self._plan(x[:2].copy(), float(x[3]), t,
                                        (float(wind[0]), float(wind[1])))
@@ -199,7 +202,7 @@ def run(scenario: Scenario, seed: int | None = None, *,
             status, message, t = st, msg, t_stop
             break
         t = (k + 1) * dtc
-        action = legs.arrive(t, x, plant.wind_at(t)[0])
+        action = legs.arrive(t, x, lambda tt: plant.wind_at(tt)[0])
         if action == "stop":
             status, message = Status.ARRIVED, "reached the goal radius"
             break

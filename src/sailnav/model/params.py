@@ -38,7 +38,6 @@ __all__ = [
 ]
 
 
-_range = bounded
 
 
 MAX_MASS = 1.0e7
@@ -54,11 +53,11 @@ MAX_COEFFICIENT = 5.0
 MAX_TABLE = 1000
 """Largest number of rows of a table."""
 
-Pos = _range(0.0, 1.0e9, lo_open=True)
-Real = _range(-1.0e9, 1.0e9)
-Coord = _range(-MAX_LENGTH, MAX_LENGTH)
-Length = _range(0.0, MAX_LENGTH, lo_open=True)
-Area = _range(0.0, MAX_AREA, lo_open=True)
+Pos = bounded(0.0, 1.0e9, lo_open=True)
+Real = bounded(-1.0e9, 1.0e9)
+Coord = bounded(-MAX_LENGTH, MAX_LENGTH)
+Length = bounded(0.0, MAX_LENGTH, lo_open=True)
+Area = bounded(0.0, MAX_AREA, lo_open=True)
 Vec3 = Annotated[list[Coord], Field(min_length=3, max_length=3)]
 
 
@@ -71,29 +70,29 @@ def _table(item: type[float]) -> type[list[float]]:
 class RigidBody(Strict):
     """Rigid-body mass and inertia (kg, kg m^2)."""
 
-    m: _range(0.0, MAX_MASS, lo_open=True)
-    Ixx: _range(0.0, MAX_INERTIA, lo_open=True)
-    Izz: _range(0.0, MAX_INERTIA, lo_open=True)
-    Ixz: _range(-MAX_INERTIA, MAX_INERTIA)
+    m: bounded(0.0, MAX_MASS, lo_open=True)
+    Ixx: bounded(0.0, MAX_INERTIA, lo_open=True)
+    Izz: bounded(0.0, MAX_INERTIA, lo_open=True)
+    Ixz: bounded(-MAX_INERTIA, MAX_INERTIA)
 
 
 class AddedMass(Strict):
     """Hydrodynamic derivatives (SNAME notation): diagonal terms must be negative."""
 
-    X_udot: _range(-MAX_MASS, 0.0)
-    Y_vdot: _range(-MAX_MASS, 0.0)
-    K_pdot: _range(-MAX_INERTIA, 0.0)
-    N_rdot: _range(-MAX_INERTIA, 0.0)
-    Y_pdot: _range(-MAX_INERTIA, MAX_INERTIA)
-    Y_rdot: _range(-MAX_INERTIA, MAX_INERTIA)
-    K_rdot: _range(-MAX_INERTIA, MAX_INERTIA)
+    X_udot: bounded(-MAX_MASS, 0.0)
+    Y_vdot: bounded(-MAX_MASS, 0.0)
+    K_pdot: bounded(-MAX_INERTIA, 0.0)
+    N_rdot: bounded(-MAX_INERTIA, 0.0)
+    Y_pdot: bounded(-MAX_INERTIA, MAX_INERTIA)
+    Y_rdot: bounded(-MAX_INERTIA, MAX_INERTIA)
+    K_rdot: bounded(-MAX_INERTIA, MAX_INERTIA)
 
 
 class Environment(Strict):
     """Fluid densities and the log wind profile."""
 
-    rho_air: _range(0.5, 2.0)
-    rho_water: _range(900.0, 1100.0)
+    rho_air: bounded(0.5, 2.0)
+    rho_water: bounded(900.0, 1100.0)
     log_profile: bool
     h0: Length
     h1: Length
@@ -117,9 +116,9 @@ class FoilTable(Strict):
     [0, 90] deg and are mirrored about 90 deg (C_L(180 - a) = -C_L(a), C_D(180 - a) = C_D(a)).
     """
 
-    angles_deg: _table(_range(0.0, 180.0))
-    cl: _table(_range(-MAX_COEFFICIENT, MAX_COEFFICIENT))
-    cd: _table(_range(0.0, MAX_COEFFICIENT))
+    angles_deg: _table(bounded(0.0, 180.0))
+    cl: _table(bounded(-MAX_COEFFICIENT, MAX_COEFFICIENT))
+    cd: _table(bounded(0.0, MAX_COEFFICIENT))
 
     @model_validator(mode="after")
     def _check(self) -> FoilTable:
@@ -159,7 +158,7 @@ class FinParams(FoilTable):
     area: Area
     position: Vec3
     span: Length
-    efficiency: _range(0.0, 1.5, lo_open=True)
+    efficiency: bounded(0.0, 1.5, lo_open=True)
 
     @model_validator(mode="after")
     def _span(self) -> FinParams:
@@ -173,15 +172,15 @@ class FinParams(FoilTable):
 class RudderParams(FinParams):
     """Rudder, with its angle limit."""
 
-    max_angle_deg: _range(0.0, 90.0, lo_open=True)
+    max_angle_deg: bounded(0.0, 90.0, lo_open=True)
 
 
 class HullParams(Strict):
     """Hull position and resistance table (kN over m/s)."""
 
     position: Vec3
-    speeds: _table(_range(0.0, 50.0))
-    resistance_kN: _table(_range(0.0, 1.0e5))
+    speeds: _table(bounded(0.0, 50.0))
+    resistance_kN: _table(bounded(0.0, 1.0e5))
 
     @model_validator(mode="after")
     def _check(self) -> HullParams:
@@ -197,8 +196,8 @@ class HullParams(Strict):
 class Damping(Strict):
     """Quadratic roll and yaw damping coefficients."""
 
-    roll: _range(0.0, 1.0e9)
-    yaw: _range(0.0, 1.0e9)
+    roll: bounded(0.0, 1.0e9)
+    yaw: bounded(0.0, 1.0e9)
 
 
 class Righting(Strict):
@@ -211,8 +210,8 @@ class Righting(Strict):
 class MovingMass(Strict):
     """Moving-mass actuator (optional third input y_w in [-1, 1])."""
 
-    weight: _range(0.0, 1.0e8)
-    y_max: _range(0.0, MAX_LENGTH)
+    weight: bounded(0.0, 1.0e8)
+    y_max: bounded(0.0, MAX_LENGTH)
     x: Coord
 
 

@@ -138,15 +138,11 @@ def paired_cells(res: StudyResult, metrics: Sequence[str] = tuple(REPORT_METRICS
     rows = []
     for s in res.scenarios:
         for a, b in res.pairs():
-            sa, sb = res.select(s, a), res.select(s, b)
-            common = np.intersect1d(sa.seed_index.values, sb.seed_index.values)
-            ia = np.searchsorted(sa.seed_index.values, common)
-            ib = np.searchsorted(sb.seed_index.values, common)
             for m in metrics:
-                va, vb = res.metric(s, a, m)[ia], res.metric(s, b, m)[ib]
+                va, vb = res.paired_metric(s, a, b, m)
                 if m == "arrival_time":
-                    both = (res.metric(s, a, "arrived")[ia] > 0.5) & (
-                        res.metric(s, b, "arrived")[ib] > 0.5)
+                    ra, rb = res.paired_metric(s, a, b, "arrived")
+                    both = (ra > 0.5) & (rb > 0.5)
                     va, vb = np.where(both, va, np.nan), np.where(both, vb, np.nan)
                 d = paired_difference(va, vb, seed=st["seed"], label=f"report/{s}/{a}-{b}/{m}",
                                       n_boot=st["bootstrap"], confidence=st["confidence"])

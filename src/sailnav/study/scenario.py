@@ -341,10 +341,7 @@ class Scenario(Strict):
             else:
                 data[key] = val
         out = validate_mapping(Scenario, data, f"{self.source} (modified)")
-        out = out.model_copy(update={"source": self.source})
-        if "planner" in changes or "goal" in changes or "wind" in changes:
-            check_planner(out)
-        return out
+        return check_planner(out.model_copy(update={"source": self.source}))
 
     def resolved(self) -> dict[str, Any]:
         """The scenario with every default filled in (stored next to results)."""

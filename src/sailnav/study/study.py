@@ -37,7 +37,16 @@ from typing import Any
 
 import numpy as np
 
-from sailnav.io import atomic_path, atomic_write_text, dumps_json, jsonable, package_versions
+from sailnav.errors import OutputError
+from sailnav.io import (
+    atomic_path,
+    atomic_write_text,
+    dumps_json,
+    ensure_writable,
+    jsonable,
+    package_versions,
+)
+from sailnav.io.atomic import sweep_stale_temporaries
 from sailnav.study.spec import RunTask, Study
 
 __all__ = [
@@ -59,7 +68,7 @@ PROBLEM_STATUSES = ("error", "timed_out")
 their worker died); a study with any of them exits 1."""
 
 
-class StudyOutputError(OSError):
+class StudyOutputError(OutputError):
     """The study's output folder cannot be created or written (the message names it)."""
 
 
@@ -250,17 +259,10 @@ def prepare_output(study: Study, out: str | Path, *, fresh: bool = False,
     out = Path(out)
     runs = out / "runs"
     try:
-        runs.mkdir(parents=True, exist_ok=True)
-        probe = runs / f".write-probe-{os.getpid()}.tmp"
-        probe.write_text("ok")
-        probe.unlink()
-    except (OSError, ValueError) as exc:  # ValueError: a NUL byte in the path
-        reason = getattr(exc, "strerror", None) or exc
-        raise StudyOutputError(f"output folder {out!s}: cannot create or write "
-                               f"{runs!s}: {reason} ({type(exc).__name__}); choose another "
-                               "--out") from None
-    for stale in runs.glob(".*.tmp"):  # left by a killed writer
-        stale.unlink(missing_ok=True)
+        ensure_writable(runs, "--out")
+    except OutputError as exc:
+        raise StudyOutputError(f"{exc}; choose another --out", path=runs) from None
+    sweep_stale_temporaries(runs)  # left by a killed writer
     mine = json.loads(dumps_json(study.resolved()))
     meta = out / "study.json"
     if meta.exists() and not (fresh or overwrite):
@@ -541,6 +543,15 @@ class StudyResult:
         vals[np.isin(sub.status.values, PROBLEM_STATUSES)] = np.nan
         return vals
 
+    def paired_metric(self, scenario: str, a: str, b: str, name: str
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """A metric of controllers ``a`` and ``b`` in one cell, aligned on their common seeds."""
+        sa, sb = self.select(scenario, a), self.select(scenario, b)
+        common = np.intersect1d(sa.seed_index.values, sb.seed_index.values)
+        ia = np.searchsorted(sa.seed_index.values, common)
+        ib = np.searchsorted(sb.seed_index.values, common)
+        return self.metric(scenario, a, name)[ia], self.metric(scenario, b, name)[ib]
+
     def runs_table(self) -> Any:
         """One row per run: labels, status, error and every metric (a pandas DataFrame)."""
         import pandas as pd
@@ -597,13 +608,8 @@ class StudyResult:
         rows = []
         for s in self.scenarios:
             for a, b in self.pairs():
-                sa, sb = self.select(s, a), self.select(s, b)
-                common = np.intersect1d(sa.seed_index.values, sb.seed_index.values)
-                ia = np.searchsorted(sa.seed_index.values, common)
-                ib = np.searchsorted(sb.seed_index.values, common)
                 for m in PAIRED_METRICS:
-                    va = self.metric(s, a, m)[ia]
-                    vb = self.metric(s, b, m)[ib]
+                    va, vb = self.paired_metric(s, a, b, m)
                     d = paired_difference(va, vb, seed=st["seed"], label=f"{s}/{a}-{b}/{m}",
                                           n_boot=st["bootstrap"], confidence=st["confidence"])
                     rows.append({"scenario": s, "a": a, "b": b, "metric": m, **d})

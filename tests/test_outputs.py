@@ -341,3 +341,11 @@ def test_demo_verdict_says_which_controller_did_better():
     assert "distance at the end: baseline better" in lines
     assert "|AWA| < 30 deg: the same" in lines
     assert "time to arrival: not comparable" in lines
+
+
+@pytest.mark.parametrize("argv", [["run", "x.toml", "--seed", "9" * 450],
+                                  ["plan", "--reference", "9" * 450]])
+def test_integers_too_large_for_a_float_are_bad_input(argv):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2

@@ -41,7 +41,8 @@ def number_arg(lo: float, hi: float, *, lo_open: bool = False, integer: bool = F
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not {kind}; allowed: "
                                              f"{allowed}") from None
-        ok = math.isfinite(val) and (lo < val if lo_open else lo <= val) and val <= hi
+        finite = integer or math.isfinite(val)  # a huge int is finite but overflows a float
+        ok = finite and (lo < val if lo_open else lo <= val) and val <= hi
         if not ok:
             raise argparse.ArgumentTypeError(f"{text!r} is out of range; allowed: {allowed}")
         return val

@@ -6,6 +6,7 @@ from test_nmpc_support import model
 from sailnav.control.nmpc import NMPC
 from sailnav.control.settings import (
     MAX_ITER,
+    MAX_ITER_COLD,
     ConstraintSettings,
     NMPCSettings,
     parse_nmpc_settings,
@@ -70,7 +71,8 @@ def test_defaults_are_valid_and_documented():
     assert not off.aware
     assert parse_nmpc_settings({"solver": "ipopt"}).iteration_cap == MAX_ITER["ipopt"]
     assert parse_nmpc_settings({"max_iter": 3}).iteration_cap == 3
-    assert parse_nmpc_settings(None).cold_iteration_cap == 3 * MAX_ITER["sqpmethod"]
+    assert parse_nmpc_settings(None).cold_iteration_cap == MAX_ITER_COLD["sqpmethod"]
+    assert parse_nmpc_settings({"max_iter": 40}).cold_iteration_cap == 40  # never below
     assert parse_nmpc_settings({"max_iter_cold": 7}).cold_iteration_cap == 7
 
 
@@ -82,7 +84,9 @@ def test_cold_solves_get_the_cold_cap_and_the_line_search_its_steps():
     ocp = build_ocp(model().smooth_variant, st)
     _, warm = solver_options(st, ocp)
     _, cold = solver_options(st, ocp, cold=True)
-    assert (warm["max_iter"], cold["max_iter"]) == (4, 12)
+    assert (warm["max_iter"], cold["max_iter"]) == (4, MAX_ITER_COLD["sqpmethod"])
+    st7 = parse_nmpc_settings({"max_iter": 4, "max_iter_cold": 7})
+    assert solver_options(st7, ocp, cold=True)[1]["max_iter"] == 7
     assert warm["max_iter_ls"] == cold["max_iter_ls"] == 12
     rti = parse_nmpc_settings({"solver": "rti"})
     assert solver_options(rti, ocp)[1]["max_iter_ls"] == 0  # one full step

@@ -73,7 +73,7 @@ def test_warm_start_needs_fewer_iterations_than_cold_start():
 def test_iteration_limit_one_on_a_hard_case_fails_and_falls_back():
     leg = beam_leg(offset=2.0)
     good = NMPC(model(), {})
-    bad = NMPC(model(), {"max_iter": 1})
+    bad = NMPC(model(), {"max_iter": 1, "max_iter_cold": 1})
     # hard: 25 m off the line, heading 60 deg off the reference
     x = leg.x0.copy()
     x[0] -= 25.0

@@ -192,6 +192,11 @@ class NMPC:
             opts_cold["hess_lag"] = hess
         self._init_solver = self._make_solver(plugin, opts_cold, library)
         self._last_solver = self.solver
+        c = self.settings.constraints
+        soft = c.soft if c is not None else True
+        self._hard_rows = (np.asarray(self.ocp.equality, dtype=bool) if soft
+                           else np.ones(self.ocp.n_g, dtype=bool))
+        self._soft_shortfall = 0.0
         self.dt = self.settings.dt
         n = self.settings.horizon
         self._phi1 = stage_dynamics(self.prediction_model, self.dt, self.settings.rk4_steps)
@@ -474,7 +479,7 @@ class NMPC:
                                                         None, None, False)
         info = StepInfo(status=status, success=ok, iterations=iters)
         info.extra.update(constraint_violation=float(viol), signs=sign, cold_retry=retried,
-                          tack_suspended=self._tacking)
+                          tack_suspended=self._tacking, soft_shortfall=self._soft_shortfall)
         if ok:
             self._w = w
             self._lam_x = np.asarray(sol["lam_x"]).ravel()
@@ -496,7 +501,8 @@ class NMPC:
                 active = gate.T > 0.5
                 info.extra["margin_active"] = active
                 slacks = np.array([w[s] for s in ocp.margin_slack])
-                info.max_slack = float(max(slacks[active].max(initial=0.0), 0.0))
+                info.max_slack = float(max(slacks[active].max(initial=0.0), 0.0)
+                                       + self._soft_shortfall)
         else:
             self.n_failed += 1
             self._n_consecutive_failed += 1
@@ -557,9 +563,13 @@ class NMPC:
         """Converged, or stopped early at a point that satisfies the constraints.
 
         An iterate stopped by the iteration cap (or a stalled step, or a real-time
-        iteration) is applied when every constraint holds to ``settings.accept_tol`` (the
-        dynamics are then met to that accuracy): the usual real-time compromise. Anything
-        else (infeasible, diverged, non-finite) is a failure.
+        iteration) is applied when every hard constraint (the shooting gaps, the initial
+        state, the bounds; the margin and terminal rows too when they are hard) holds to
+        ``settings.accept_tol``: the usual real-time compromise. A soft row is not a test:
+        its slack is a free variable, so a shortfall only means the iterate has not yet
+        raised that slack (the margin rows, normalised by ``eps_r = 0.002`` rad/s, read a
+        1e-4 rad/s linearisation error as 0.05); the shortfall is reported in the slack.
+        Anything else (infeasible, diverged, non-finite) is a failure.
 
         Returns
         -------
@@ -569,8 +579,13 @@ class NMPC:
         ocp = self.ocp
         if not (np.all(np.isfinite(w)) and np.all(np.isfinite(g))):
             return False, float("nan")
-        viol = float(np.maximum(ocp.lbg - g, g - ocp.ubg).max(initial=0.0))
+        row_viol = np.maximum(ocp.lbg - g, g - ocp.ubg)
+        viol = float(row_viol[self._hard_rows].max(initial=0.0))
         viol = max(viol, float(np.maximum(ocp.lbx - w, w - ocp.ubx).max(initial=0.0)))
+        # A soft row's shortfall is slack the iterate has not yet raised: any larger slack
+        # satisfies it, so it is reported (as slack) but does not reject the iterate.
+        self._soft_shortfall = float(np.maximum(row_viol[~self._hard_rows], 0.0).max(
+            initial=0.0))
         if bool(stats.get("success", False)):
             return True, viol
         if self.settings.solver == "rti" and warm:

@@ -15,7 +15,7 @@ from pydantic import Field, ValidationInfo, field_validator
 from sailnav.errors import ConfigError, validate_mapping
 from sailnav.schema import Strict, bounded
 
-__all__ = ["MAX_ITER", "QPSOLS", "SOLVERS", "ConstraintSettings", "NMPCSettings", "Weights",
+__all__ = ["MAX_ITER", "MAX_ITER_COLD", "QPSOLS", "SOLVERS", "ConstraintSettings", "NMPCSettings", "Weights",
            "parse_nmpc_settings"]
 
 SOLVERS = ("sqpmethod", "fatrop", "ipopt", "rti")
@@ -28,9 +28,15 @@ QPSOLS = ("piqp", "qrqp", "hpipm", "osqp")
 100+ ms), ``hpipm`` (Riccati interior point on the detected stage structure), ``osqp``
 (ADMM; slow to high accuracy)."""
 
-MAX_ITER = {"sqpmethod": 10, "rti": 10, "ipopt": 50, "fatrop": 50}
-"""Default iteration caps: an SQP iteration is expensive and converges in 1-3 from the
-shifted warm start; the interior-point solvers take many cheap ones."""
+MAX_ITER = {"sqpmethod": 3, "rti": 10, "ipopt": 50, "fatrop": 50}
+"""Default iteration caps of a warm-started solve. ``sqpmethod``: 3. Its convexified Hessian
+converges linearly (a factor ~0.7 per iteration from the shifted warm start, 4-40 iterations
+to ``tol_du``), but the first input hardly moves after the second iteration and the next
+step's warm start carries the iteration on: on the robustness matrix's cells 3 iterations
+give the same arrivals, closest approaches and zone times as 10 at 40-60 % of the solve time
+(``docs/nmpc.md``). The interior-point solvers take many cheap ones."""
+MAX_ITER_COLD = {"sqpmethod": 30, "rti": 30, "ipopt": 150, "fatrop": 150}
+"""Default iteration caps of a solve from a cold start (the first step, the retry)."""
 
 Weight = bounded(0.0, 1e6)
 """A cost weight: 0 to 1e6 (beyond that the NLP's scaling breaks down)."""
@@ -167,7 +173,7 @@ class NMPCSettings(Strict):
         satisfies the constraints to ``accept_tol``.
     max_iter_cold
         Iteration cap of a solve from a cold start (the first step, and the retry after a
-        failed warm-started solve); ``None``: three times the warm cap. Where the margins
+        failed warm-started solve); ``None``: :data:`MAX_ITER_COLD`. Where the margins
         cannot all be met, the optimum pays slack far from the roll-out guess and takes
         10-20 SQP iterations to reach; with the warm cap every later step failed too.
     line_search_steps
@@ -268,8 +274,10 @@ class NMPCSettings(Strict):
 
     @property
     def cold_iteration_cap(self) -> int:
-        """``max_iter_cold``, or three times :attr:`iteration_cap`."""
-        return self.max_iter_cold if self.max_iter_cold is not None else 3 * self.iteration_cap
+        """``max_iter_cold``, or the solver's default in :data:`MAX_ITER_COLD`."""
+        if self.max_iter_cold is not None:
+            return self.max_iter_cold
+        return max(MAX_ITER_COLD[self.solver], self.iteration_cap)
 
     @property
     def aware(self) -> bool:

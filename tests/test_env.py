@@ -366,3 +366,16 @@ def test_bad_seed_is_bad_input(seed):
     env = YachtEnv("tacking_deterministic")
     with pytest.raises(ConfigError, match="seed"):
         env.reset(seed=seed)
+
+
+def test_lean_info_keeps_the_episode_and_the_expert_says_why_it_cannot_act(tacking):
+    full, lean = YachtEnv(tacking), YachtEnv(tacking, expert_info=False)
+    a = np.array([0.1, -0.3])
+    ra, rb = _rollout(full, [a] * 5, 2), _rollout(lean, [a] * 5, 2)
+    for x, y in zip(ra, rb, strict=True):
+        np.testing.assert_array_equal(x[0], y[0])
+        assert x[1] == y[1]
+    assert set(rb[-1][4]) == {"t", "seed", "leg", "distance", "status"}
+    expert = NMPCExpert(tacking)
+    with pytest.raises(ValueError, match="expert_info"):
+        expert(rb[-1][0], rb[-1][4])

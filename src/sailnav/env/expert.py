@@ -83,6 +83,9 @@ class NMPCExpert:
 
     def inputs_for(self, info: dict[str, Any]) -> np.ndarray:
         """The NMPC's inputs ``[delta_r, delta_s_bar]`` (rad) for a step's ``info``."""
+        if "reference" not in info:
+            raise ValueError("info holds no reference: make the environment with "
+                             "expert_info=True (the default)")
         t = float(info["t"])
         if t <= 0.0:
             self.reset()

@@ -59,6 +59,10 @@ class EnvSettings(Strict):
         Reference samples (at ``sim.dt_control`` spacing, from the current time) put in
         ``info["reference"]``; default enough for the scenario's NMPC horizon and its sign
         look-ahead.
+    expert_info
+        Put what the NMPC expert reads (the estimate, the measured wind, the reference and
+        the forecast) in ``info``; ``false`` keeps ``info`` to the clock, the seed, the leg,
+        the distance and the status (less to copy between processes in a vector env).
     compile_plant
         Compile the plant's interval function to C (cached on disk); ``false``: the CasADi
         virtual machine. A plant drawn at random per episode is never compiled.
@@ -71,6 +75,7 @@ class EnvSettings(Strict):
     reward: RewardSpec = RewardSpec()
     domain_radius: bounded(0.0, 1.0e5, lo_open=True) | None = None
     reference_steps: Annotated[int, Field(ge=2, le=10000)] | None = None
+    expert_info: bool = True
     compile_plant: bool = True
 
 
@@ -283,9 +288,9 @@ class YachtEnv(gym.Env):
             x_est, wind_est = obs.x_est, obs.wind_est
         w_meas = self._meter.measure(wind_est)
         ref = self._legs.provider.at(t, x_est[:2], x_est[3], w_meas)
-        times = t + self._ref_offsets
+        full = self.settings.expert_info
+        times = t + self._ref_offsets if full else np.array([t])
         ref_values = ref.sample(times)
-        switching = _switching(ref, times, 0.5 * self.dt)
         goal = self._legs.goal
         psi, wto = x_est[3], w_meas[1]
         vec = [goal[0] - x_est[0], goal[1] - x_est[1], x_est[2], math.sin(psi), math.cos(psi),
@@ -297,9 +302,12 @@ class YachtEnv(gym.Env):
         o = np.clip(np.array(vec), self._obs_low, self._obs_high).astype(np.float32)
         info: dict[str, Any] = {
             "t": t, "seed": self._seed, "leg": self._legs.index, "distance": self._dist,
-            "status": self._status, "x_est": np.array(x_est, dtype=float),
-            "wind_est": np.array(w_meas, dtype=float), "reference": ref_values,
-            "reference_switching": np.asarray(switching, dtype=bool)}
+            "status": self._status}
+        if not full:
+            return o, info
+        info.update(x_est=np.array(x_est, dtype=float), wind_est=np.array(w_meas, dtype=float),
+                    reference=ref_values,
+                    reference_switching=_switching(ref, times, 0.5 * self.dt))
         if self._forecast:
             f = self._environment.wind.forecast(t, t + self.dt * np.arange(self._horizon))
             info["wind_forecast"] = np.column_stack([np.ravel(f.speed),

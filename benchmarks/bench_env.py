@@ -1,4 +1,4 @@
-"""Speed of the Gymnasium environment against the targets of the reach issue.
+"""Speed of the Gymnasium environment against its targets.
 
 Targets: a single env >= 3000 steps/s (0.2 s control step, plant RK4 at 0.05 s), random
 actions, resets included; a vector of 2 async envs >= 1.6 x one env (on a 2-core machine).

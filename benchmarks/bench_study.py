@@ -6,7 +6,7 @@ Usage::
     python benchmarks/bench_study.py --seeds 200     # the full study (600 runs)
     python benchmarks/bench_study.py --skip-dask
     python benchmarks/bench_study.py --profile-only   # where a run's time goes, memory
-    python benchmarks/bench_study.py --study studies/robustness.toml --seeds 1 --skip-dask
+    python benchmarks/bench_study.py --study robustness --seeds 1 --skip-dask
 
 Targets: the 600 runs of 45 s in <= 300 s wall on this 2-core machine (earlier: 15 min; 547 s
 measured before the robustness matrix); a Dask LocalCluster with 2 workers within 15 % of the
@@ -43,13 +43,15 @@ from pathlib import Path
 
 import numpy as np
 
+from sailnav.data import find
 from sailnav.study import cache
 from sailnav.study.executors import LocalPool, available_cores
 from sailnav.study.spec import load_study
 from sailnav.study.study import run_study
 
 ROOT = Path(__file__).resolve().parents[1]
-STUDY = ROOT / "studies" / "comparison_200.toml"
+SHIPPED = ROOT / "src" / "sailnav" / "data" / "studies"
+STUDY = SHIPPED / "comparison_200.toml"
 FULL_RUNS = 600
 
 
@@ -187,13 +189,14 @@ def main() -> None:
     ap.add_argument("--dask-first", action="store_true",
                     help="run the Dask measurement before the local pool (order effects)")
     ap.add_argument("--out", default=None, help="keep the outputs here (default: temp)")
-    ap.add_argument("--study", default=str(STUDY), help="study file (default: comparison_200)")
+    ap.add_argument("--study", default=str(STUDY),
+                    help="study file or shipped name (default: comparison_200)")
     ap.add_argument("--no-profile", action="store_true", help="skip the one-run profile")
     ap.add_argument("--profile-only", action="store_true",
                     help="only the profile and the memory figures (a few runs)")
     args = ap.parse_args()
 
-    study = load_study(args.study)
+    study = load_study(find("studies", args.study))
     if not args.no_profile:
         _profile(study)
     if args.profile_only:
@@ -201,7 +204,7 @@ def main() -> None:
         run_study(study, tmp, n_seeds=1, progress=False, write=False,
                   executor=LocalPool(workers=args.workers or available_cores()))
         print(_rss())
-        _driver_memory(tmp, load_study(ROOT / "studies" / "robustness.toml"))
+        _driver_memory(tmp, load_study(SHIPPED / "robustness.toml"))
         shutil.rmtree(tmp, ignore_errors=True)
         return
     workers = args.workers or available_cores()
@@ -253,7 +256,7 @@ def main() -> None:
         same = _same_records(base / "local", base / "dask")
         print(f"identical records (timing metrics aside), local vs Dask: {same}")
     _driver_memory(base / ("dask" if args.skip_local else "local"),
-                   load_study(ROOT / "studies" / "robustness.toml"))
+                   load_study(SHIPPED / "robustness.toml"))
     res = local["result"]
     print("\nheadline (paired over the same seeds; mean difference [95 % CI]):")
     print(res.headline())

@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 
 from sailnav.control.base import Controller, ReferenceWindow
-from sailnav.control.los import LOSController, LOSParams, los_law
+from sailnav.control.los import LOSController, LOSParams, LOSSettings, los_law
 from sailnav.model.yacht import YachtModel
 from sailnav.sim.simulate import Plant
-from sailnav.study.scenario import LOSSettings
 from sailnav.wind.base import direction_to_from_deg
 from sailnav.wind.direction import ConstantWind
 
@@ -33,7 +32,11 @@ def test_settings_conversion_and_interface(model):
     # Clipped to the boat's rudder limit (60 deg).
     assert c.params.delta_r_max == pytest.approx(math.radians(60.0))
     assert c.params.line == "lookahead" and c.horizon >= 20
-    assert LOSParams.from_settings({"corridor": 3.0, "line": "lookahead"}).line == "lookahead"
+    assert LOSParams.from_settings(LOSSettings(corridor=3.0, line="lookahead")).line == \
+        "lookahead"
+    assert LOSParams.from_settings(None, corridor=3.0).corridor == 3.0
+    with pytest.raises(TypeError, match="LOSSettings"):
+        LOSController(model, {"corridor": 3.0})
     with pytest.raises(ValueError, match="line"):
         LOSParams(line="nope")
     with pytest.raises(ValueError, match="corridor"):
@@ -152,7 +155,7 @@ def test_beam_reach_converges_to_the_line(model):
 
 
 @pytest.mark.parametrize(("settings", "max_stretch"), [(None, 35.0),
-                                                       ({"delta_r_max_deg": 57.3}, 20.0)])
+                                                       (LOSSettings(delta_r_max_deg=57.3), 20.0)])
 def test_upwind_tacks_in_the_corridor_and_never_stays_head_to_wind(model, settings,
                                                                    max_stretch):
     # Goal dead upwind: the line points into the wind (from the North).
@@ -184,3 +187,22 @@ def test_scenario_los_settings_reach_the_controller():
     ctrl = cache.controller(sc)
     assert ctrl.params.line == "lookahead" and ctrl.params.lookahead == 3.0
     assert ctrl.horizon == 15 and not ctrl.wants_forecast and ctrl.families == ()
+
+
+def test_controller_cache_is_keyed_by_the_typed_settings():
+    from sailnav.control.los import LOSSettings as Settings
+    from sailnav.study import cache
+    from sailnav.study import scenario as scenario_mod
+    from sailnav.study.commands import scenario_path
+    from sailnav.study.scenario import load_scenario
+
+    assert scenario_mod.LOSSettings is Settings  # the scenario's table is the controller's
+    sc = load_scenario(scenario_path("comparison")).with_changes(
+        controller={"kind": "los", "los": {"corridor": 6.0}})
+    ctrl = cache.controller(sc)
+    assert isinstance(ctrl.settings, Settings) and ctrl.settings == sc.controller.los
+    assert ctrl.params.corridor == 6.0
+    # settings a LoS controller does not read do not make another one
+    other_nmpc = sc.with_changes(controller={"nmpc": {"horizon": 12}})
+    assert cache.controller(other_nmpc) is ctrl
+    assert cache.controller(sc.with_changes(controller={"los": {"corridor": 7.0}})) is not ctrl

@@ -8,7 +8,7 @@ cross-track error stays below 0.1 m and the distance to the moving reference poi
 
 import numpy as np
 import pytest
-from test_nmpc_support import beam_leg, closed_loop, model
+from nmpc_helpers import beam_leg, closed_loop, model
 
 from sailnav.control.nmpc import NMPC
 

@@ -6,7 +6,7 @@ Tiny problems only (a full NMPC build takes 10-40 s; the benchmark exercises it)
 import casadi as ca
 import numpy as np
 import pytest
-from test_nmpc_support import beam_leg, model
+from nmpc_helpers import beam_leg, model
 
 from sailnav.control import compile as cc
 from sailnav.control.nmpc import NMPC

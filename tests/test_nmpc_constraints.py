@@ -11,7 +11,7 @@ import functools
 
 import numpy as np
 import pytest
-from test_nmpc_support import beam_leg, closed_loop, model
+from nmpc_helpers import beam_leg, closed_loop, model
 
 from sailnav.analysis.margins import Margins
 from sailnav.control.constraints import controllability_margins, margin_settings

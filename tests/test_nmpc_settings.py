@@ -1,7 +1,7 @@
 """NMPC settings: bad configuration is a ConfigError at construction, naming key and range."""
 
 import pytest
-from test_nmpc_support import model
+from nmpc_helpers import model
 
 from sailnav.control.nmpc import NMPC
 from sailnav.control.settings import (

@@ -3,7 +3,7 @@
 import casadi as ca
 import numpy as np
 import pytest
-from test_nmpc_support import beam_leg, closed_loop, model
+from nmpc_helpers import beam_leg, closed_loop, model
 
 from sailnav.control.base import StepInfo
 from sailnav.control.nmpc import NMPC

@@ -18,7 +18,7 @@ from sailnav.study.study import StudyResult, execute_run, resample, run_study
 
 DATA = Path(__file__).parent / "data"
 TINY = DATA / "tiny_study.toml"
-ROOT = Path(__file__).parents[1]
+STUDIES = Path(__file__).parents[1] / "src" / "sailnav" / "data" / "studies"
 
 
 def _study(tmp_path: Path, text: str, name: str = "s.toml"):
@@ -58,7 +58,7 @@ def test_tiny_study_loads_with_paired_seeds():
 
 
 def test_shipped_comparison_study_validates():
-    st = load_study(ROOT / "studies" / "comparison_200.toml")
+    st = load_study(STUDIES / "comparison_200.toml")
     assert len(st.seeds) == 200
     assert st.controller_names == ["baseline", "aware", "los"]
     assert len(st.tasks()) == 600
@@ -66,7 +66,7 @@ def test_shipped_comparison_study_validates():
 
 
 def test_shipped_winds_study_validates_and_applies_its_overrides():
-    st = load_study(ROOT / "studies" / "comparison_winds.toml")
+    st = load_study(STUDIES / "comparison_winds.toml")
     assert len(st.tasks()) == 11 * 2 * 10
     assert len(st.cells) == 22  # 11 scenario entries x 2 controllers
     planners = {c.scenario.planner.reference_wind for c in st.cells}

@@ -10,7 +10,7 @@ from sailnav.errors import ConfigError
 from sailnav.study.spec import MAX_MATRIX_CELLS, load_study
 
 DATA = Path(__file__).parent / "data"
-ROOT = Path(__file__).parents[1]
+STUDIES = Path(__file__).parents[1] / "src" / "sailnav" / "data" / "studies"
 TINY = DATA / "tiny_scenario.toml"
 
 HEAD = f"""
@@ -128,7 +128,7 @@ def test_too_many_cells_are_refused_before_anything_loads(tmp_path):
 
 
 def test_shipped_robustness_matrix():
-    st = load_study(ROOT / "studies" / "robustness.toml")
+    st = load_study(STUDIES / "robustness.toml")
     assert st.spec.n_seeds == 50
     assert st.controller_names == ["baseline", "aware", "los"]
     matrix = [n for n in st.scenario_names if not n.startswith("mission_")]
@@ -149,4 +149,4 @@ def test_shipped_robustness_matrix():
     mission = by[("mission_triangle", "aware")].scenario
     assert mission.duration == 300.0 and mission.mission is not None
     # the paper's own case is unchanged
-    assert load_study(ROOT / "studies" / "comparison_200.toml").cells[0].scenario.duration == 45
+    assert load_study(STUDIES / "comparison_200.toml").cells[0].scenario.duration == 45

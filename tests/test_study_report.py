@@ -133,7 +133,7 @@ def test_report_files(tmp_path):
     p.close()
     assert "table" in p.tags and len(p.imgs) >= 1
     assert all(src.startswith("data:image/png;base64,") for src in p.imgs)
-    assert p.links == []  # nothing to fetch: opens offline
+    assert all(link.startswith("#") for link in p.links)  # page anchors: opens offline
     assert "http://" not in page and "https://" not in page
     # strict JSON, one record per (cell, controller)
     doc = json.loads(files["json"].read_text(),
@@ -170,3 +170,112 @@ def test_gather_reads_slim_records_from_disk(tmp_path):
     np.testing.assert_array_equal(a.x.values, b.x.values)
     np.testing.assert_array_equal(a.y.values, b.y.values)
     np.testing.assert_array_equal(a.min_distance.values, b.min_distance.values)
+
+
+# ------------------------------------------------------------------ the page of a study folder
+class _Page(HTMLParser):
+    """Every image source, link target and element id of a page; fails on unbalanced tags."""
+
+    VOID = {"meta", "img", "br", "hr", "link", "input"}
+
+    def __init__(self):
+        super().__init__()
+        self.imgs, self.hrefs, self.ids, self.stack, self.details = [], [], set(), [], []
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if "id" in a:
+            self.ids.add(a["id"])
+        if tag == "img":
+            self.imgs.append((a.get("src", ""), self.details[-1] if self.details else None))
+        if "href" in a:
+            self.hrefs.append(a["href"])
+        if tag == "details":
+            self.details.append(a.get("id"))
+        if tag not in self.VOID:
+            self.stack.append(tag)
+
+    def handle_endtag(self, tag):
+        assert self.stack and self.stack[-1] == tag, (tag, self.stack[-3:])
+        self.stack.pop()
+        if tag == "details":
+            self.details.pop()
+
+
+def _parse(page: str) -> _Page:
+    p = _Page()
+    p.feed(page)
+    p.close()
+    assert p.stack == [], p.stack
+    return p
+
+
+def _study_folder(tmp_path: Path) -> Path:
+    st = _fake_study(tmp_path)
+    res = gather(st, _records(st, tmp_path))
+    folder = tmp_path / "study"
+    folder.mkdir()
+    res.ensemble.to_netcdf(folder / "ensemble.nc")
+    return folder
+
+
+def test_report_page_of_a_finished_study(tmp_path):
+    from sailnav.study.report import cell_anchors, report_page
+
+    folder = _study_folder(tmp_path)
+    path = report_page(folder)
+    assert path == folder / "report.html"
+    page = path.read_text()
+    p = _parse(page)
+    # every figure is embedded; nothing is fetched; every link is an anchor of the page
+    assert p.imgs and all(src.startswith("data:image/png;base64,") for src, _ in p.imgs)
+    assert "http://" not in page and "https://" not in page and "<script" not in page
+    assert p.hrefs and all(h.startswith("#") and h[1:] in p.ids for h in p.hrefs)
+    # one drill-down per cell, each with its trajectory plot and one row per run
+    anchors = cell_anchors(["w1", "w2", "extra"])
+    assert set(anchors.values()) <= p.ids
+    assert {d for _, d in p.imgs if d} == set(anchors.values())
+    for cell, anchor in anchors.items():
+        assert f"#{anchor}" in p.hrefs
+        section = page[page.index(f'<details id="{anchor}">'):]
+        section = section[:section.index("</details>")]
+        assert f"<summary>{cell}</summary>" in section
+        assert section.count("<tr>") == 1 + 12 * 2  # head + 12 seeds x 2 controllers
+    # tables only
+    bare = report_page(folder, tmp_path / "elsewhere" / "page.html", figures=False)
+    q = _parse(bare.read_text())
+    assert q.imgs == [] and set(anchors.values()) <= q.ids
+
+
+def test_report_page_refuses_what_is_not_a_finished_study(tmp_path):
+    from sailnav.errors import ConfigError
+    from sailnav.study.report import report_page
+
+    with pytest.raises(ConfigError, match="does not exist"):
+        report_page(tmp_path / "nope")
+    (tmp_path / "file").write_text("")
+    with pytest.raises(ConfigError, match="not a folder"):
+        report_page(tmp_path / "file")
+    (tmp_path / "half" / "runs").mkdir(parents=True)
+    with pytest.raises(ConfigError, match="has not finished"):
+        report_page(tmp_path / "half")
+    (tmp_path / "other").mkdir()
+    with pytest.raises(ConfigError, match="not the output folder"):
+        report_page(tmp_path / "other")
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "ensemble.nc").write_text("not netcdf")
+    with pytest.raises(ConfigError, match="cannot be read"):
+        report_page(tmp_path / "bad")
+
+
+def test_report_command(tmp_path, capsys):
+    from sailnav.cli import main
+
+    folder = _study_folder(tmp_path)
+    assert main(["report", str(folder), "--no-figures"]) == 0
+    assert str(folder / "report.html") in capsys.readouterr().out
+    _parse((folder / "report.html").read_text())
+    assert main(["report", str(tmp_path / "missing")]) == 2
+    assert "STUDY_DIR" in capsys.readouterr().err
+    (tmp_path / "blocker").write_text("")
+    assert main(["report", str(folder), "--out", str(tmp_path / "blocker" / "r.html")]) == 4

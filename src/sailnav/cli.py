@@ -1,9 +1,11 @@
 """The ``sailnav`` command line: one subcommand per job.
 
 ``sailnav demo``      the main job: the comparison case, baseline vs controllability-aware
-``sailnav run``       one scenario (TOML) for one seed: files, figures and a summary
+``sailnav run``       one scenario (a TOML file or a shipped name) for one seed
 ``sailnav reproduce`` the paper's nine cases, our figures next to the paper's
 ``sailnav study``     a Monte Carlo study over scenarios x controllers x seeds
+``sailnav report``    a finished study's report as one self-contained HTML page
+``sailnav scenarios`` the shipped scenarios and studies; copy one out for editing
 ``sailnav simulate``  the yacht under a fixed steering law, figure + CSV + NetCDF
 ``sailnav polar``     the model's steady-state speed polar, as a ``.pol`` file and a figure
 ``sailnav plan``      the stochastic planner (see ``sailnav plan --help``)
@@ -168,6 +170,38 @@ def _reproduce(args: argparse.Namespace) -> int:
     return _worst([r.exit_code() for r in runs])
 
 
+def _scenarios(args: argparse.Namespace) -> int:
+    from sailnav.study.commands import copy_shipped, shipped_table
+
+    if args.action == "copy":
+        if not args.name:
+            raise ConfigError("sailnav scenarios copy: name the scenario or study to copy "
+                              "(sailnav scenarios lists them)", key="NAME")
+        for path in copy_shipped(args.name, args.dest, overwrite=args.overwrite):
+            print(f"wrote {path}")
+        return ExitCode.OK
+    if args.name or args.dest:
+        raise ConfigError("sailnav scenarios list takes no NAME or DEST (did you mean "
+                          "sailnav scenarios copy NAME?)", key="NAME")
+    rows = shipped_table()
+    width = max(len(name) for _, name, _ in rows)
+    for kind in ("scenarios", "studies"):
+        run = "sailnav run NAME" if kind == "scenarios" else "sailnav study NAME"
+        print(f"{kind} ({run}; sailnav scenarios copy NAME to edit one):")
+        for k, name, text in rows:
+            if k == kind:
+                print(f"  {name:<{width}}  {text}")
+    return ExitCode.OK
+
+
+def _report(args: argparse.Namespace) -> int:
+    from sailnav.study.report import report_page
+
+    path = report_page(args.study_dir, args.out, figures=not args.no_figures)
+    print(f"wrote {path}")
+    return ExitCode.OK
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sailnav", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -242,6 +276,35 @@ def _parser() -> argparse.ArgumentParser:
                    default=[4.0], help="true wind speeds, m/s, each in (0, 40], distinct")
     q.add_argument("--out", default="out/polar", help="output folder")
     q.set_defaults(func=_polar)
+
+    sc = sub.add_parser("scenarios", help="list the shipped scenarios and studies, or copy one",
+                        description="List the shipped scenarios and studies (every command "
+                        "that takes a scenario or study file also takes one of these names), "
+                        "or copy one out for editing. A study is copied with the shipped "
+                        "scenarios it refers to, in the shipped layout (DEST/studies, "
+                        "DEST/scenarios).")
+    sc.add_argument("action", nargs="?", choices=["list", "copy"], default="list",
+                    help="list (default) or copy")
+    sc.add_argument("name", nargs="?", default=None, metavar="NAME",
+                    help="the scenario or study to copy")
+    sc.add_argument("dest", nargs="?", default=None, metavar="DEST",
+                    help="scenario: a file or folder (default ./NAME.toml); study: a folder "
+                    "(default ./NAME)")
+    sc.add_argument("--overwrite", action="store_true", help="replace existing files")
+    sc.set_defaults(func=_scenarios)
+
+    rep = sub.add_parser("report", help="a finished study's report as one HTML page",
+                         description="Read a finished study folder (the --out of sailnav "
+                         "study: ensemble.nc) and write one self-contained HTML page: tables, "
+                         "heat maps and, per cell, the trajectories of its runs; figures "
+                         "embedded, nothing fetched, opens offline. Exit code 2 when the "
+                         "folder holds no finished study.")
+    rep.add_argument("study_dir", metavar="STUDY_DIR", help="the study's output folder")
+    rep.add_argument("--out", default=None, metavar="FILE",
+                     help="the page to write (default STUDY_DIR/report.html)")
+    rep.add_argument("--no-figures", action="store_true",
+                     help="tables only (no heat maps, no trajectory plots)")
+    rep.set_defaults(func=_report)
 
     for name, (_, _, text) in _DELEGATED.items():
         sub.add_parser(name, help=text, add_help=False)

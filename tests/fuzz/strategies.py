@@ -43,6 +43,8 @@ KINDS = ("scenario", "boat", "study", "planner", "polar")
 """The loaders under test."""
 
 _DATA = ROOT / "src" / "sailnav" / "model" / "data"
+_SCENARIOS = ROOT / "src" / "sailnav" / "data" / "scenarios"
+_STUDIES = ROOT / "src" / "sailnav" / "data" / "studies"
 _TESTDATA = ROOT / "tests" / "data"
 
 # ------------------------------------------------------------------------------- choosers
@@ -136,15 +138,15 @@ def base_documents(kind: str) -> list[tuple[str, Any]]:
     scenario paths are relative to the ``studies/`` folder that :func:`write_case` sets up.
     """
     if kind == "scenario":
-        docs = [(p.name, _read(p)) for p in sorted((ROOT / "scenarios").glob("*.toml"))]
+        docs = [(p.name, _read(p)) for p in sorted(_SCENARIOS.glob("*.toml"))]
         return [("tiny_scenario.toml", _read(_TESTDATA / "tiny_scenario.toml")),
                 _resolved(kind), *docs]
     if kind == "boat":
         return [("xiao_jouffroy_12m.toml", _read(_DATA / "xiao_jouffroy_12m.toml"))]
     if kind == "study":
         return [("tiny_study.toml", _read(_TESTDATA / "tiny_study.toml")),
-                ("comparison_winds.toml", _read(ROOT / "studies" / "comparison_winds.toml")),
-                ("comparison_200.toml", _read(ROOT / "studies" / "comparison_200.toml")),
+                ("comparison_winds.toml", _read(_STUDIES / "comparison_winds.toml")),
+                ("comparison_200.toml", _read(_STUDIES / "comparison_200.toml")),
                 _resolved(kind)]
     if kind == "planner":
         rel = copy.deepcopy(PLANNER_BASE)
@@ -452,7 +454,7 @@ def _prepare(folder: Path) -> None:
     """Side files the bases refer to: shipped scenarios, the tiny scenario, a ``.pol``."""
     (folder / "scenarios").mkdir(parents=True, exist_ok=True)
     (folder / "studies").mkdir(exist_ok=True)
-    for p in (ROOT / "scenarios").glob("*.toml"):
+    for p in _SCENARIOS.glob("*.toml"):
         if not (folder / "scenarios" / p.name).exists():
             shutil.copy(p, folder / "scenarios" / p.name)
     shutil.copy(_TESTDATA / "tiny_scenario.toml", folder / "studies" / "tiny_scenario.toml")

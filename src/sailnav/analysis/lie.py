@@ -30,7 +30,6 @@ __all__ = [
     "block_determinant",
     "circle_point",
     "exact_rank",
-    "left_null_space",
     "lie_bracket",
 ]
 
@@ -73,28 +72,6 @@ def exact_rank(matrix: sp.Matrix) -> int:
     if matrix.rows == 0 or matrix.cols == 0:
         return 0
     return int(DomainMatrix.from_Matrix(sp.Matrix(matrix)).rank())
-
-
-def left_null_space(matrix: sp.Matrix) -> list[sp.Matrix]:
-    """A basis of ``{w : w^T matrix = 0}`` (simplified columns).
-
-    Parameters
-    ----------
-    matrix
-        A SymPy matrix.
-
-    Returns
-    -------
-    list of sympy.Matrix
-        Basis vectors (columns), each scaled so that its first nonzero entry is one.
-    """
-    basis = sp.Matrix(matrix).T.nullspace(simplify=True)
-    out = []
-    for b in basis:
-        b = b.applyfunc(sp.simplify)
-        lead = next(e for e in b if e != 0)
-        out.append((b / lead).applyfunc(sp.simplify))
-    return out
 
 
 def block_determinant(matrix: sp.Matrix, n: int) -> sp.Expr:

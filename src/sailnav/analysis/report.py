@@ -23,10 +23,6 @@ def _yes(flag: bool) -> str:
     return "yes" if flag else "NO"
 
 
-def _num(e: sp.Expr, digits: int = 6) -> str:
-    return latex(sp.N(e, digits))
-
-
 def _matrix_of(cols: tuple[sp.Matrix, ...]) -> sp.Matrix:
     return sp.Matrix.hstack(*cols)
 

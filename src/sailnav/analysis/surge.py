@@ -35,7 +35,6 @@ __all__ = [
     "fit_hull_resistance",
     "hull_resistance",
     "kappa",
-    "surge_authority",
     "surge_force",
 ]
 
@@ -214,25 +213,3 @@ def hull_resistance(model: YachtModel, kind: ResistanceKind = "cubic",
         raise ValueError(f"resistance kind must be 'cubic' or 'table', got {kind!r}")
     fit = fit if fit is not None else fit_hull_resistance(model)
     return fit(model.expr["hull_speed"])
-
-
-def surge_authority(model: YachtModel, kind: ResistanceKind = "cubic",
-                    fit: CubicFit | None = None,
-                    scale: float = DEFAULT_KAPPA_SCALE) -> ca.SX:
-    """``k_x = kappa(tau_x - F_rh)`` as an expression of the model's symbols.
-
-    Parameters
-    ----------
-    model
-        Yacht model.
-    kind, fit
-        See :func:`hull_resistance`.
-    scale
-        See :func:`kappa`.
-
-    Returns
-    -------
-    casadi.SX
-        ``k_x`` in ``[0, 1)``.
-    """
-    return kappa(surge_force(model) - hull_resistance(model, kind, fit), scale)

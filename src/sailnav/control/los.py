@@ -44,18 +44,40 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
-from typing import Any, Literal
+from dataclasses import dataclass, replace
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import Field
 
 from sailnav.control.base import ReferenceWindow, StepInfo
 from sailnav.model.yacht import YachtModel
+from sailnav.schema import Strict
 
-__all__ = ["LINE_MODES", "LOSController", "LOSParams", "los_law"]
+__all__ = ["LINE_MODES", "LOSController", "LOSParams", "LOSSettings", "los_law"]
 
 LINE_MODES = ("ends", "lookahead")
 """Where the followed segment comes from (see the module docstring)."""
+
+
+class LOSSettings(Strict):
+    """Line-of-sight guidance (Jaulin & Le Bars 2012) settings, as a file gives them.
+
+    The ``[controller.los]`` table of a scenario (and the ``los`` table of a study's
+    controller). ``corridor`` r (m), ``gamma_inf`` (deg), close-hauled angle ``zeta`` (deg),
+    rudder gain ``delta_r_max`` (deg) and the sail law's ``beta`` (deg). ``line``: the line
+    followed, ``"ends"`` (from the start to the plan's last point) or ``"lookahead"`` (the
+    reference from now to ``lookahead`` seconds ahead, re-taken every step).
+    :meth:`LOSParams.from_settings` converts them to the law's SI parameters.
+    """
+
+    corridor: Annotated[float, Field(gt=0, le=1000, allow_inf_nan=False)] = 8.0
+    gamma_inf_deg: Annotated[float, Field(gt=0, lt=90)] = 45.0
+    zeta_deg: Annotated[float, Field(gt=0, lt=90)] = 55.0
+    delta_r_max_deg: Annotated[float, Field(gt=0, le=90)] = 45.0
+    beta_deg: Annotated[float, Field(gt=0, lt=90)] = 45.0
+    line: Literal["ends", "lookahead"] = "ends"
+    lookahead: Annotated[float, Field(gt=0, le=600, allow_inf_nan=False)] = 5.0
 
 
 @dataclass(frozen=True)
@@ -102,30 +124,27 @@ class LOSParams:
             raise ValueError(f"LOSParams.line must be one of {LINE_MODES}, got {self.line!r}")
 
     @classmethod
-    def from_settings(cls, settings: Any = None, **overrides: Any) -> LOSParams:
-        """From a scenario's ``LOSSettings`` (degrees), a mapping of the same keys, or ``None``.
+    def from_settings(cls, settings: LOSSettings | LOSParams | None = None,
+                      **overrides: Any) -> LOSParams:
+        """The law's parameters from :class:`LOSSettings` (degrees), from parameters, or defaults.
 
-        ``line`` and ``lookahead`` are read when the settings have them.
+        ``overrides`` replace single parameters (SI units, e.g. ``delta_r_max`` in rad).
         """
         if settings is None:
-            src: dict[str, Any] = {}
-        elif isinstance(settings, LOSParams):
-            return cls(**{**settings.__dict__, **overrides})
-        elif isinstance(settings, dict):
-            src = dict(settings)
-        else:
-            src = settings.model_dump() if hasattr(settings, "model_dump") else vars(settings)
-        kw: dict[str, Any] = {}
-        for key in ("corridor", "line", "lookahead"):
-            if key in src:
-                kw[key] = src[key]
-        for key in ("gamma_inf", "zeta", "delta_r_max", "beta"):
-            if f"{key}_deg" in src:
-                kw[key] = math.radians(float(src[f"{key}_deg"]))
-            elif key in src:
-                kw[key] = float(src[key])
-        kw.update(overrides)
-        return cls(**kw)
+            return cls(**overrides)
+        if isinstance(settings, LOSParams):
+            return replace(settings, **overrides)
+        if not isinstance(settings, LOSSettings):
+            raise TypeError(f"LOS settings must be LOSSettings or LOSParams, got "
+                            f"{type(settings).__name__}")
+        kw: dict[str, Any] = {
+            "corridor": settings.corridor, "line": settings.line,
+            "lookahead": settings.lookahead,
+            "gamma_inf": math.radians(settings.gamma_inf_deg),
+            "zeta": math.radians(settings.zeta_deg),
+            "delta_r_max": math.radians(settings.delta_r_max_deg),
+            "beta": math.radians(settings.beta_deg)}
+        return cls(**{**kw, **overrides})
 
 
 def _wrap(a: float) -> float:
@@ -190,7 +209,7 @@ class LOSController:
     model
         The yacht model (only its rudder limit is used).
     settings
-        A scenario's ``LOSSettings`` (degrees), a mapping of the same keys, a
+        :class:`LOSSettings` (a scenario's ``[controller.los]``, degrees), the law's
         :class:`LOSParams`, or ``None`` for the defaults.
     line, lookahead
         Override the segment mode and the look-ahead time (default: the settings' when they
@@ -208,7 +227,8 @@ class LOSController:
         Changes of ``q`` since the last reset.
     """
 
-    def __init__(self, model: YachtModel, settings: Any = None, *, line: str | None = None,
+    def __init__(self, model: YachtModel, settings: LOSSettings | LOSParams | None = None, *,
+                 line: Literal["ends", "lookahead"] | None = None,
                  lookahead: float | None = None, dt: float = 0.2):
         over: dict[str, Any] = {}
         if line is not None:
@@ -218,7 +238,7 @@ class LOSController:
         self.params = LOSParams.from_settings(settings, **over)
         rmax = math.radians(model.boat.rudder.max_angle_deg)
         if self.params.delta_r_max > rmax:
-            self.params = LOSParams.from_settings(self.params, delta_r_max=rmax)
+            self.params = replace(self.params, delta_r_max=rmax)
         self.model = model
         self.dt = float(dt)
         self.settings = settings

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from sailnav.control.los import LOSSettings
+from sailnav.control.settings import NMPCSettings
 from sailnav.model.options import ModelOptions
 from sailnav.model.params import BoatParams, load_boat
 from sailnav.model.polar import Polar
@@ -130,26 +132,25 @@ def plan(sc: Scenario, leg: int = 0):  # noqa: ANN201 - PlanResult
 
 
 @functools.lru_cache(maxsize=16)
-def _controller(path: str, options: ModelOptions, kind: str,  # noqa: ANN202
-                spec_json: str):
-    from sailnav.study.scenario import ControllerSpec
-
-    spec = ControllerSpec.model_validate(json.loads(spec_json))
+def _controller(path: str, options: ModelOptions,  # noqa: ANN202 - a Controller
+                settings: LOSSettings | NMPCSettings):
     nominal = model(path, options)
-    if kind == "los":
+    if isinstance(settings, LOSSettings):
         from sailnav.control.los import LOSController
 
-        return LOSController(nominal, spec.los)
+        return LOSController(nominal, settings)
     from sailnav.control.nmpc import NMPC
 
-    return NMPC(nominal, spec.nmpc_settings())
+    return NMPC(nominal, settings)
 
 
 def controller(sc: Scenario):  # noqa: ANN201 - a Controller
     """The scenario's controller on the nominal model (cached; reset per run).
 
-    Cached by boat, model options and controller settings.
+    Cached by boat, model options and the controller's own typed settings (frozen, so they
+    are the key): ``controller.los`` for LoS guidance, the NMPC settings of the kind
+    (:meth:`~sailnav.study.scenario.ControllerSpec.nmpc_settings`) otherwise.
     """
     spec = sc.controller
-    return _controller(sc.boat, model_options(sc), spec.kind,
-                       json.dumps(spec.model_dump(mode="json"), sort_keys=True))
+    settings = spec.los if spec.kind == "los" else spec.nmpc_settings()
+    return _controller(sc.boat, model_options(sc), settings)

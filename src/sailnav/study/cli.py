@@ -2,9 +2,9 @@
 
 Examples::
 
-    sailnav study studies/comparison_200.toml                      # every core, local pool
-    sailnav study studies/comparison_200.toml --workers 1 --seeds 20
-    sailnav study studies/comparison_200.toml --scheduler tcp://10.0.0.5:8786
+    sailnav study comparison_200                       # a shipped study, every core
+    sailnav study comparison_200 --workers 1 --seeds 20
+    sailnav study my_study.toml --scheduler tcp://10.0.0.5:8786
 
 Rerunning the same command skips the runs already finished under ``--out``.
 
@@ -48,7 +48,8 @@ MAX_CONSOLE_ROWS = 24
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sailnav study", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("study", help="study file (TOML)")
+    p.add_argument("study", help="study file (TOML), or the name of a shipped study "
+                   "(sailnav scenarios lists them)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on a Dask distributed cluster ([tcp|tls|ucx]://HOST:PORT)")
     p.add_argument("--connect-timeout", type=float, default=10.0, metavar="SECONDS",
@@ -132,6 +133,7 @@ def study_main(argv: list[str] | None = None) -> int:
 
 
 def _main(args: argparse.Namespace) -> int:
+    from sailnav.data import find
     from sailnav.study.executors import (
         SchedulerAddressError,
         SchedulerUnreachable,
@@ -156,7 +158,7 @@ def _main(args: argparse.Namespace) -> int:
         except SchedulerAddressError as exc:
             return _bad(str(exc))
     try:
-        study = load_study(args.study)
+        study = load_study(find("studies", args.study))
     except ConfigError as exc:
         return _bad(str(exc))
     if scheduler and args.workers is not None:

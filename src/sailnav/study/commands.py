@@ -5,19 +5,19 @@ from __future__ import annotations
 import math
 import sys
 import time
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from sailnav.data import KINDS, find, folder, names, shipped
 from sailnav.errors import ConfigError
 from sailnav.io import RunFiles, atomic_write_text, ensure_writable
 from sailnav.study.closedloop import check_seed, run
 from sailnav.study.result import LOW_CONTROLLABILITY_DEG, RunResult, run_id_of
 from sailnav.study.scenario import Scenario, load_scenario
 
-__all__ = ["PAPER_CASES", "demo", "prepare", "reproduce", "run_one", "scenario_path",
-           "spread_seeds", "verdict"]
+__all__ = ["PAPER_CASES", "copy_shipped", "demo", "prepare", "reproduce", "run_one",
+           "scenario_path", "shipped_table", "spread_seeds", "study_path", "verdict"]
 
 MAX_SPREAD_SEEDS = 1000
 """Most seeds ``sailnav reproduce --seeds`` runs per case."""
@@ -27,22 +27,31 @@ PAPER_CASES = (
     "side_wind_stochastic_waves", "tacking_deterministic", "tacking_deterministic_waves",
     "tacking_stochastic", "tacking_stochastic_waves", "comparison",
 )
-"""The paper's nine cases, as shipped under ``scenarios/``."""
+"""The paper's nine cases, shipped as ``sailnav/data/scenarios/<case>.toml``."""
 
 
-def scenario_path(name: str) -> Path:
-    """Path of a shipped scenario (``scenarios/<name>.toml``) or of a given file."""
-    p = Path(name)
-    if p.suffix == ".toml" and p.exists():
-        return p
-    root = Path(__file__).resolve().parents[3] / "scenarios"
-    cand = root / f"{name}.toml"
-    if cand.exists():
-        return cand
-    res = resources.files("sailnav") / "scenarios" / f"{name}.toml"
-    if res.is_file():
-        return Path(str(res))
-    return p
+def scenario_path(name: str | Path) -> Path:
+    """The scenario file ``name`` names: a path, or a shipped scenario by name.
+
+    ``name`` is an existing file, the name of a shipped scenario (``tacking_deterministic``,
+    see ``sailnav scenarios``) or ``scenarios/<name>.toml`` of the shipped set; anything else
+    is returned as a path for the loader to report (:func:`sailnav.data.find`).
+    """
+    return find("scenarios", name)
+
+
+def _case(name: str) -> Path:
+    """A shipped scenario by name, whatever the working directory holds."""
+    path = shipped("scenarios", name)
+    if path is None:  # pragma: no cover - an installation without its package data
+        raise FileNotFoundError(f"the shipped scenario {name!r} is missing from this "
+                                "installation (sailnav/data/scenarios)")
+    return path
+
+
+def study_path(name: str | Path) -> Path:
+    """The study file ``name`` names: a path, or a shipped study by name (``comparison_200``)."""
+    return find("studies", name)
 
 
 def spread_seeds(scenario: Scenario, n: int) -> list[int]:
@@ -126,7 +135,7 @@ def _paper_runs(jit: bool | None) -> list[tuple[str, str, Scenario]]:
     """(case, controller, scenario) of the paper's cases; the comparison with both."""
     out = []
     for name in PAPER_CASES:
-        sc = load_scenario(scenario_path(name))
+        sc = load_scenario(_case(name))
         if jit is not None:
             sc = sc.with_changes(controller={"nmpc": {"jit": jit}})
         kinds = ("baseline", "aware") if name == "comparison" else (sc.controller.kind,)
@@ -224,7 +233,7 @@ def demo(out: str | Path = "out/demo", progress: bool = True) -> dict[str, RunRe
     identity (other files in the folder are never touched).
     """
     out = Path(out)
-    sc = load_scenario(scenario_path("comparison"))
+    sc = load_scenario(_case("comparison"))
     runs = [(kind, label, sc.with_changes(controller={"kind": kind}))
             for kind, label in (("baseline", "constraints off"), ("aware", "constraints on"))]
     for _, _, s in runs:
@@ -301,3 +310,74 @@ def verdict(aware: dict, baseline: dict) -> list[str]:
             word = "aware better" if (a < b) == lower else "baseline better"
         out.append(f"  {label}: {word} (aware {a:.2f}{unit}, baseline {b:.2f}{unit})")
     return out
+
+
+# ------------------------------------------------------------------ shipped files
+def _description(path: Path) -> str:
+    import tomllib
+
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):  # pragma: no cover
+        return ""
+    return str(doc.get("description", "")).strip()
+
+
+def shipped_table() -> list[tuple[str, str, str]]:
+    """``(kind, name, description)`` of every shipped scenario and study, by kind and name."""
+    return [(kind, name, _description(folder(kind) / f"{name}.toml"))
+            for kind in KINDS for name in names(kind)]
+
+
+def copy_shipped(name: str, dest: str | Path | None = None,
+                 overwrite: bool = False) -> list[Path]:
+    """``sailnav scenarios copy``: copy a shipped scenario or study out for editing.
+
+    A scenario (its boat is a shipped name) is written to ``dest``: a file, or a folder that
+    receives ``<name>.toml``; default ``./<name>.toml``. A study names its scenarios
+    relative to itself (``../scenarios/...``), so it is copied with the shipped scenarios, in
+    the shipped layout: ``<dest>/studies/<name>.toml`` and ``<dest>/scenarios/*.toml``
+    (default ``dest``: ``./<name>``); the copy then runs as it is.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
+    Raises
+    ------
+    sailnav.errors.ConfigError
+        ``name`` is not a shipped scenario or study (the message lists them).
+    sailnav.errors.OutputError
+        A file would be replaced (without ``overwrite``) or cannot be written.
+    """
+    from sailnav.errors import OutputError
+
+    scenario, study = shipped("scenarios", name), shipped("studies", name)
+    if scenario is None and study is None:
+        listed = ", ".join(names("scenarios") + names("studies"))
+        raise ConfigError(f"NAME {name!r}: not a shipped scenario or study; one of {listed} "
+                          "(sailnav scenarios lists them)", key="NAME")
+    pairs: list[tuple[Path, Path]] = []
+    if scenario is not None:
+        target = Path(dest) if dest is not None else Path(f"{scenario.stem}.toml")
+        if target.is_dir() or (dest is not None and str(dest).endswith(("/", "\\"))):
+            target = target / f"{scenario.stem}.toml"
+        pairs.append((scenario, target))
+    else:
+        assert study is not None
+        root = Path(dest) if dest is not None else Path(study.stem)
+        pairs.append((study, root / "studies" / study.name))
+        pairs += [(p, root / "scenarios" / p.name)
+                  for p in sorted(folder("scenarios").glob("*.toml"))]
+    clash = [t for _, t in pairs if t.exists()]
+    if clash and not overwrite:
+        raise OutputError(f"{clash[0]} exists ({len(clash)} file(s) would be replaced); "
+                          "give another destination or --overwrite", path=clash[0])
+    for folder_ in dict.fromkeys(t.parent for _, t in pairs):
+        ensure_writable(folder_, "DEST")
+    for src, target in pairs:
+        if target.is_dir():
+            raise OutputError(f"{target} is a folder", path=target)
+        atomic_write_text(target, src.read_text(encoding="utf-8"))
+    return [t for _, t in pairs]

@@ -10,9 +10,10 @@ metric and whether the interval excludes 0. For a study with a ``[matrix]``, the
 rate is also pooled per level of each axis.
 
 :func:`write_report` writes ``report.md``, ``report.html`` (self-contained: styles inline,
-figures embedded as base64 PNG, no external resource), ``report_cells.csv``,
-``report_paired.csv``, ``report_factors.csv`` and ``report.json`` (strict JSON, one record
-per cell and controller).
+figures embedded as base64 PNG, no external resource; per cell a drill-down to its runs'
+trajectories), ``report_cells.csv``, ``report_paired.csv``, ``report_factors.csv`` and
+``report.json`` (strict JSON, one record per cell and controller). :func:`report_page`
+(``sailnav report STUDY_DIR``) writes the page again from a finished study folder.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from __future__ import annotations
 import base64
 import html
 import io
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -36,12 +38,14 @@ if TYPE_CHECKING:
 
 __all__ = [
     "REPORT_METRICS",
+    "cell_anchors",
     "cell_table",
     "factor_table",
     "html_report",
     "json_summary",
     "markdown_report",
     "paired_cells",
+    "report_page",
     "verdict_table",
     "write_report",
 ]
@@ -293,14 +297,15 @@ def markdown_report(res: StudyResult, cells: pd.DataFrame | None = None,
     return "\n".join(lines)
 
 
-def _png_data_uri(fig: Any) -> str:
+def _png_data_uri(fig: Any, dpi: int = 110) -> str:
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
     return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
 def _html_table(head: list[str], body: list[list[str]], shade: int | None = None,
-                rates: list[float] | None = None) -> str:
+                rates: list[float] | None = None, links: list[str] | None = None) -> str:
+    """A table; ``links[i]``: the anchor the first cell of row ``i`` points to."""
     out = ["<table><thead><tr>"
            + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr></thead><tbody>"]
     for i, row in enumerate(body):
@@ -311,7 +316,10 @@ def _html_table(head: list[str], body: list[list[str]], shade: int | None = None
                     and np.isfinite(rates[i]):
                 r = float(rates[i])
                 style = f' style="background: hsl({120 * r:.0f}, 70%, 80%)"'
-            tds.append(f"<td{style}>{html.escape(str(x))}</td>")
+            text = html.escape(str(x))
+            if j == 0 and links is not None and links[i]:
+                text = f'<a href="#{links[i]}">{text}</a>'
+            tds.append(f"<td{style}>{text}</td>")
         out.append("<tr>" + "".join(tds) + "</tr>")
     out.append("</tbody></table>")
     return "\n".join(out)
@@ -321,16 +329,74 @@ _CSS = ("body{font-family:sans-serif;margin:1.5em;max-width:1400px}"
         "table{border-collapse:collapse;margin:0.5em 0 1.5em;font-size:13px}"
         "th,td{border:1px solid #bbb;padding:2px 6px;text-align:left}"
         "th{background:#eee;position:sticky;top:0}img{max-width:100%}"
-        "p.note{color:#444;max-width:60em}")
+        "p.note{color:#444;max-width:60em}"
+        "details{margin:0.3em 0;border:1px solid #ddd;padding:0.2em 0.6em}"
+        "summary{cursor:pointer;font-weight:bold}a{color:#1a5fb4}")
+
+_RUN_COLUMNS = (("arrived", "arrived", 0), ("arrival_time", "t arrival (s)", 1),
+                ("min_distance", "closest (m)", 2), ("final_distance", "final (m)", 2),
+                ("time_low_controllability", "zone (s)", 1), ("fallbacks", "fallbacks", 0))
+
+
+def cell_anchors(cells: Sequence[str]) -> dict[str, str]:
+    """The page anchor of each cell's drill-down section (``cell-1``, ``cell-2``, ...)."""
+    return {c: f"cell-{i + 1}" for i, c in enumerate(dict.fromkeys(cells))}
+
+
+def _run_rows(res: StudyResult, cell: str) -> tuple[list[str], list[list[str]]]:
+    head = ["run", "controller", "seed index", "seed", "status",
+            *[label for _, label, _ in _RUN_COLUMNS]]
+    body = []
+    for c in res.controllers:
+        sub = res.select(cell, c)
+        for i in range(sub.sizes["run"]):
+            vals = [_f(sub[k].values[i], nd) if k in sub else "n/a"
+                    for k, _, nd in _RUN_COLUMNS]
+            body.append([str(sub.run.values[i]), c, str(int(sub.seed_index.values[i])),
+                         str(int(sub.seed.values[i])), str(sub.status.values[i]), *vals])
+    return head, body
+
+
+def _drill_down(res: StudyResult, cell: str, anchor: str, figures: bool) -> str:
+    """One cell's section: its runs' realised paths (plan view) and a row per run."""
+    import json
+
+    parts = [f'<details id="{anchor}"><summary>{html.escape(cell)}</summary>']
+    keep = json.loads(res.ensemble.attrs.get("trajectories", "[]"))
+    if figures and "x" in keep and "y" in keep:
+        from sailnav.viz._mpl import pyplot
+        from sailnav.viz.study_plots import plot_fan
+
+        plt = pyplot()
+        with warnings.catch_warnings():  # a time column where every run has ended
+            warnings.simplefilter("ignore", RuntimeWarning)
+            fig = plot_fan(res, cell)
+        parts.append(f'<img alt="{html.escape(cell)}: realised trajectories" '
+                     f'src="{_png_data_uri(fig, dpi=80)}">')
+        plt.close(fig)
+    elif figures:
+        parts.append('<p class="note">No trajectory plot: the study did not keep x and y '
+                     "(output.keep).</p>")
+    parts.append(_html_table(*_run_rows(res, cell)))
+    parts.append("</details>")
+    return "\n".join(parts)
 
 
 def html_report(res: StudyResult, cells: pd.DataFrame | None = None,
                 paired: pd.DataFrame | None = None, figures: bool = True) -> str:
-    """A self-contained HTML page: styles inline, figures as base64 PNG, no external link."""
+    """A self-contained HTML page: styles inline, figures as base64 PNG, no external link.
+
+    Sections: heat maps of the arrival rate and the time to arrival, verdicts, arrival rate
+    per factor level, the per-cell table (each cell links to its drill-down), the paired
+    differences, and per cell a drill-down: the plan view of every kept run's realised path
+    per controller, and one row per run (seed, status, metrics). Links are page anchors
+    only; ``figures = False`` leaves every image out.
+    """
     cells = cell_table(res) if cells is None else cells
     paired = paired_cells(res) if paired is None else paired
     spec = res.study["study"]
     title = f"Report: study {spec['name']}"
+    anchors = cell_anchors(res.scenarios)
     parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
              f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>",
              f"<h1>{html.escape(title)}</h1>"]
@@ -354,7 +420,8 @@ def html_report(res: StudyResult, cells: pd.DataFrame | None = None,
         parts.append("<h2>Verdicts (better controller per metric; * = CI excludes 0)</h2>")
         head = list(verd.columns)
         parts.append(_html_table(head, [[str(r[h]) for h in head]
-                                        for _, r in verd.iterrows()]))
+                                        for _, r in verd.iterrows()],
+                                 links=[anchors.get(str(c), "") for c in verd.cell]))
     fac = factor_table(res, cells)
     if len(fac):
         parts.append("<h2>Arrival rate per factor level (pooled over the other factors)</h2>")
@@ -363,10 +430,17 @@ def html_report(res: StudyResult, cells: pd.DataFrame | None = None,
                                   for r in fac.itertuples()], shade=3,
                                  rates=list(fac.arrival_rate)))
     parts.append("<h2>Per cell</h2>")
+    parts.append('<p class="note">A cell\'s name leads to its runs (below).</p>')
     head, body = _cell_rows(cells)
-    parts.append(_html_table(head, body, shade=2, rates=list(cells.arrival_rate)))
+    parts.append(_html_table(head, body, shade=2, rates=list(cells.arrival_rate),
+                             links=[anchors.get(str(c), "") for c in cells.cell]))
     parts.append("<h2>Paired differences</h2>")
     parts.append(_html_table(*_paired_rows(paired)))
+    parts.append("<h2>Runs per cell</h2>")
+    parts.append('<p class="note">Open a cell: the realised paths of its runs (plan view, '
+                 "East right, North up; dashed: pointwise median; green: the goal) and one "
+                 "row per run.</p>")
+    parts += [_drill_down(res, cell, anchors[cell], figures) for cell in res.scenarios]
     parts.append("</body></html>")
     return "\n".join(parts)
 
@@ -424,3 +498,47 @@ def write_report(res: StudyResult, out: str | Path, figures: bool = True) -> dic
     atomic_write_text(files["html"], html_report(res, cells, paired, figures=figures))
     atomic_write_text(files["json"], json_summary(res, cells, paired))
     return files
+
+
+def report_page(study_dir: str | Path, out: str | Path | None = None,
+                figures: bool = True) -> Path:
+    """``sailnav report STUDY_DIR``: the HTML page of a finished study folder.
+
+    Reads ``STUDY_DIR/ensemble.nc`` (written when every run of the study is gathered) and
+    writes :func:`html_report` to ``out`` (default ``STUDY_DIR/report.html``), atomically.
+    The output folder is checked before the page is drawn.
+
+    Raises
+    ------
+    sailnav.errors.ConfigError
+        ``study_dir`` is not a folder, holds no finished study (no ``ensemble.nc``) or its
+        ensemble cannot be read as a study's.
+    sailnav.errors.OutputError
+        The page cannot be written.
+    """
+    from sailnav.errors import ConfigError
+    from sailnav.io import ensure_writable
+    from sailnav.study.study import StudyResult
+
+    folder = Path(study_dir)
+    where = f"STUDY_DIR {folder}"
+    if not folder.is_dir():
+        what = "does not exist" if not folder.exists() else "is not a folder"
+        raise ConfigError(f"{where}: {what} (give the --out folder of a finished sailnav "
+                          "study)", source=str(folder), key="STUDY_DIR")
+    ens = folder / "ensemble.nc"
+    if not ens.is_file():
+        why = ("holds run records but no ensemble.nc: the study has not finished; rerun the "
+               "same sailnav study command to finish it") if (folder / "runs").is_dir() \
+            else "holds no ensemble.nc: not the output folder of a sailnav study"
+        raise ConfigError(f"{where}: {why}", source=str(ens), key="STUDY_DIR")
+    try:
+        res = StudyResult.load(ens)
+        _ = res.study["study"]["name"], res.study["cells"], res.controllers
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ConfigError(f"{where}: {ens.name} cannot be read as a study's ensemble "
+                          f"({type(exc).__name__}: {exc})", source=str(ens),
+                          key="STUDY_DIR") from None
+    target = Path(out) if out is not None else folder / "report.html"
+    ensure_writable(target.parent, "--out")
+    return atomic_write_text(target, html_report(res, figures=figures))

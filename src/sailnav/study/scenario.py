@@ -3,7 +3,8 @@
 A scenario names the boat, the start and the goal, the wind and the waves, the planner, the
 controller, the simulation settings and the seeds. Unknown keys, missing keys and values out
 of range are reported with the file, the dotted key and the allowed values. See
-``scenarios/*.toml`` for the shipped cases and ``docs/scenarios.md`` for the schema.
+``sailnav/data/scenarios/*.toml`` (:mod:`sailnav.data`) for the shipped cases and
+``docs/scenarios.md`` for the schema.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, field_validator, model_validator
 
 from sailnav.cliargs import MAX_SEED
+from sailnav.control.los import LOSSettings
 from sailnav.control.settings import NMPCSettings
 from sailnav.errors import ConfigError, load_toml, validate_mapping
 from sailnav.io.names import SafeName
@@ -149,24 +151,6 @@ class PlannerSpec(Strict):
                                  "plan starts at the boat in the measured wind); remove it "
                                  "or set mode = 'rollout'")
         return self
-
-
-class LOSSettings(Strict):
-    """Line-of-sight guidance (Jaulin & Le Bars 2012) parameters.
-
-    ``corridor`` r (m), ``gamma_inf`` (deg), close-hauled angle ``zeta`` (deg), rudder gain
-    ``delta_r_max`` (deg) and the sail law's ``beta`` (deg). ``line``: the line followed,
-    ``"ends"`` (from the start to the plan's last point) or ``"lookahead"`` (the reference
-    from now to ``lookahead`` seconds ahead, re-taken every step).
-    """
-
-    corridor: Annotated[float, Field(gt=0, le=1000, allow_inf_nan=False)] = 8.0
-    gamma_inf_deg: Annotated[float, Field(gt=0, lt=90)] = 45.0
-    zeta_deg: Annotated[float, Field(gt=0, lt=90)] = 55.0
-    delta_r_max_deg: Annotated[float, Field(gt=0, le=90)] = 45.0
-    beta_deg: Annotated[float, Field(gt=0, lt=90)] = 45.0
-    line: Literal["ends", "lookahead"] = "ends"
-    lookahead: Annotated[float, Field(gt=0, le=600, allow_inf_nan=False)] = 5.0
 
 
 class ControllerSpec(Strict):

@@ -6,7 +6,7 @@ child turned into an integer run seed (``generate_state(1)[0]``, the same deriva
 ``sailnav reproduce``'s seed spread), and are shared by every scenario and controller: the
 runs are *paired*, so controllers are compared on the same wind and wave realisations.
 
-Example (``studies/comparison_200.toml``)::
+Example (the shipped ``sailnav/data/studies/comparison_200.toml``)::
 
     name = "comparison_200"
     seed = 1

@@ -242,6 +242,7 @@ def test_report_page_of_a_finished_study(tmp_path):
         assert f"<summary>{cell}</summary>" in section
         assert section.count("<tr>") == 1 + 12 * 2  # head + 12 seeds x 2 controllers
     # tables only
+    assert report_page(folder, tmp_path, figures=False) == tmp_path / "report.html"
     bare = report_page(folder, tmp_path / "elsewhere" / "page.html", figures=False)
     q = _parse(bare.read_text())
     assert q.imgs == [] and set(anchors.values()) <= q.ids

@@ -301,7 +301,8 @@ def _parser() -> argparse.ArgumentParser:
                          "folder holds no finished study.")
     rep.add_argument("study_dir", metavar="STUDY_DIR", help="the study's output folder")
     rep.add_argument("--out", default=None, metavar="FILE",
-                     help="the page to write (default STUDY_DIR/report.html)")
+                     help="the page to write, or a folder for report.html (default "
+                     "STUDY_DIR/report.html)")
     rep.add_argument("--no-figures", action="store_true",
                      help="tables only (no heat maps, no trajectory plots)")
     rep.set_defaults(func=_report)

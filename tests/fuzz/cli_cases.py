@@ -26,10 +26,12 @@ from .strategies import _TESTDATA, PLANNER_BASE, Case, _read, make_case, write_c
 __all__ = ["COMMANDS", "TIME_LIMITS", "CliCase", "allowed_outputs", "make_cli_case",
            "prepare_workspace"]
 
-COMMANDS = ("demo", "run", "reproduce", "study", "simulate", "polar", "plan", "analyze")
+COMMANDS = ("demo", "run", "reproduce", "study", "simulate", "polar", "plan", "analyze",
+            "scenarios", "report")
 
 TIME_LIMITS = {"demo": 8.0, "reproduce": 8.0, "run": 30.0, "study": 30.0,
-               "simulate": 20.0, "polar": 25.0, "plan": 25.0, "analyze": 45.0}
+               "simulate": 20.0, "polar": 25.0, "plan": 25.0, "analyze": 45.0,
+               "scenarios": 10.0, "report": 10.0}
 """Wall-clock limit of one call (s): above it the call counts as a hang."""
 
 BAD_NUMBERS = ("-1", "0", "nan", "inf", "-inf", "1e300", str(2**64), "abc", "", "-0",
@@ -92,6 +94,11 @@ def allowed_outputs(argv: list[str], cwd: Path) -> list[Path]:
             else:
                 outs.append(p.parent)
     outs.append(Path(last) if last is not None else cwd / "out")
+    if argv[:2] == ["scenarios", "copy"]:
+        # a copy goes to its DEST (the positional after NAME), or under the working directory
+        pos = [a for a in argv[2:] if not a.startswith("-")]
+        dest = Path(pos[1]) if len(pos) > 1 and pos[1] else None
+        outs.append(cwd if dest is None else dest if dest.is_absolute() else cwd / dest)
     return outs
 
 
@@ -218,6 +225,30 @@ def make_cli_case(command: str, ch: Any, ws: Workspace, cheap: bool = False) -> 
             argv = ["demo", *_mutate_args([("--out", [str(ws.out)])], ch, notes, 1)]
             argv.append(ch.choice(("--bogus", "--quiet=yes", "--no-such-flag")))
             notes.append("bad argument")
+        return CliCase(command, argv, notes)
+    if command == "scenarios":
+        what = ch.choice(("list", "copy", "copy", "copy"))
+        if what == "list":
+            argv = ["scenarios", *ch.choice(([], ["list"], ["list", "extra"], ["--bogus"]))]
+            return CliCase(command, argv, notes + [f"list {argv[1:]}"])
+        name = ch.choice(("triangle", "comparison_200", "nope", "../triangle", "a/b", "",
+                          "triangle.toml"))
+        dest = ch.choice((str(ws.out / "copy"), str(ws.out / "copy" / "x.toml"), None, "",
+                          str(ws.inp / "studies" / "scenario.toml"), str(ws.out)))
+        notes.append(f"copy {name!r} to {dest!r}")
+        argv = ["scenarios", "copy", name, *([] if dest is None else [dest])]
+        if ch.choice((False, True)):
+            argv.append(ch.choice(("--overwrite", "--bogus")))
+        return CliCase(command, argv, notes)
+    if command == "report":
+        folder = ch.choice((str(ws.inp), str(ws.inp / "missing"), "",
+                            str(ws.inp / "studies" / "scenario.toml"), str(ws.out)))
+        notes.append(f"STUDY_DIR {folder!r}")
+        argv = ["report", folder]
+        if ch.choice((False, True)):
+            argv += ["--out", _out_arg(ws, ch, notes)]
+        if ch.choice((False, True)):
+            argv.append(ch.choice(("--no-figures", "--bogus")))
         return CliCase(command, argv, notes)
     if command == "reproduce":
         seeds = ch.choice(("-1", "0", "-0", str(2**64), "nan", "abc", "1e300", ""))

@@ -505,7 +505,8 @@ def report_page(study_dir: str | Path, out: str | Path | None = None,
     """``sailnav report STUDY_DIR``: the HTML page of a finished study folder.
 
     Reads ``STUDY_DIR/ensemble.nc`` (written when every run of the study is gathered) and
-    writes :func:`html_report` to ``out`` (default ``STUDY_DIR/report.html``), atomically.
+    writes :func:`html_report` to ``out`` (default ``STUDY_DIR/report.html``; an existing
+    folder receives ``report.html``), atomically.
     The output folder is checked before the page is drawn.
 
     Raises
@@ -516,7 +517,7 @@ def report_page(study_dir: str | Path, out: str | Path | None = None,
     sailnav.errors.OutputError
         The page cannot be written.
     """
-    from sailnav.errors import ConfigError
+    from sailnav.errors import ConfigError, OutputError
     from sailnav.io import ensure_writable
     from sailnav.study.study import StudyResult
 
@@ -540,5 +541,12 @@ def report_page(study_dir: str | Path, out: str | Path | None = None,
                           f"({type(exc).__name__}: {exc})", source=str(ens),
                           key="STUDY_DIR") from None
     target = Path(out) if out is not None else folder / "report.html"
+    if target.is_dir():
+        target = target / "report.html"
     ensure_writable(target.parent, "--out")
-    return atomic_write_text(target, html_report(res, figures=figures))
+    page = html_report(res, figures=figures)
+    try:
+        return atomic_write_text(target, page)
+    except OSError as exc:
+        raise OutputError(f"--out {target}: cannot write the page ({exc.strerror or exc})",
+                          path=target) from exc

@@ -206,3 +206,23 @@ def test_controller_cache_is_keyed_by_the_typed_settings():
     other_nmpc = sc.with_changes(controller={"nmpc": {"horizon": 12}})
     assert cache.controller(other_nmpc) is ctrl
     assert cache.controller(sc.with_changes(controller={"los": {"corridor": 7.0}})) is not ctrl
+
+
+def test_settings_key_of_every_controller_kind_is_hashable_and_by_value():
+    from sailnav.study.cache import settings_key
+    from sailnav.study.commands import scenario_path
+    from sailnav.study.scenario import load_scenario
+
+    sc = load_scenario(scenario_path("comparison"))
+    for kind in ("aware", "baseline"):  # the aware settings hold a mapping (scales)
+        spec = sc.with_changes(controller={"kind": kind}).controller
+        key = settings_key(spec.nmpc_settings())
+        assert hash(key) == hash(settings_key(spec.model_copy().nmpc_settings()))
+    aware = settings_key(sc.with_changes(controller={"kind": "aware"}).controller
+                         .nmpc_settings())
+    base = settings_key(sc.with_changes(controller={"kind": "baseline"}).controller
+                        .nmpc_settings())
+    longer = settings_key(sc.with_changes(controller={"kind": "aware", "nmpc": {
+        "horizon": 12}}).controller.nmpc_settings())
+    assert len({aware, base, longer}) == 3
+    assert settings_key({"b": [1, 2], "a": 1.0}) == (("a", 1.0), ("b", (1, 2)))

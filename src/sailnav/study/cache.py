@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import functools
 import json
+from collections.abc import Hashable, Mapping
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel
 
 from sailnav.control.los import LOSSettings
 from sailnav.control.settings import NMPCSettings
@@ -23,7 +25,7 @@ from sailnav.model.yacht import YachtModel
 from sailnav.study.scenario import Scenario
 
 __all__ = ["boat", "controller", "model", "nominal_model", "plan", "plant", "plant_model",
-           "polar"]
+           "polar", "settings_key"]
 
 
 @functools.lru_cache(maxsize=16)
@@ -131,9 +133,30 @@ def plan(sc: Scenario, leg: int = 0):  # noqa: ANN201 - PlanResult
                  sc.planner.polar, float(sc.wind.speed), sc.source)
 
 
-@functools.lru_cache(maxsize=16)
-def _controller(path: str, options: ModelOptions,  # noqa: ANN202 - a Controller
-                settings: LOSSettings | NMPCSettings):
+def settings_key(value: Any) -> Hashable:
+    """A hashable key equal for equal settings: a typed table's class and its field values.
+
+    Tables (pydantic models) become ``(class, ((field, key), ...))``, mappings sorted
+    ``(key, value)`` tuples, sequences tuples; other values are used as they are. The
+    settings are read in place, never serialised.
+    """
+    if isinstance(value, BaseModel):
+        return (type(value).__qualname__,
+                tuple((name, settings_key(getattr(value, name)))
+                      for name in type(value).model_fields))
+    if isinstance(value, Mapping):
+        return tuple(sorted((str(k), settings_key(v)) for k, v in value.items()))
+    if isinstance(value, list | tuple):
+        return tuple(settings_key(v) for v in value)
+    return value
+
+
+_CONTROLLERS: dict[Hashable, Any] = {}
+_MAX_CONTROLLERS = 16
+
+
+def _build_controller(path: str, options: ModelOptions,  # noqa: ANN202 - a Controller
+                      settings: LOSSettings | NMPCSettings):
     nominal = model(path, options)
     if isinstance(settings, LOSSettings):
         from sailnav.control.los import LOSController
@@ -147,10 +170,19 @@ def _controller(path: str, options: ModelOptions,  # noqa: ANN202 - a Controller
 def controller(sc: Scenario):  # noqa: ANN201 - a Controller
     """The scenario's controller on the nominal model (cached; reset per run).
 
-    Cached by boat, model options and the controller's own typed settings (frozen, so they
-    are the key): ``controller.los`` for LoS guidance, the NMPC settings of the kind
-    (:meth:`~sailnav.study.scenario.ControllerSpec.nmpc_settings`) otherwise.
+    Cached by boat, model options and the controller's own typed settings
+    (:func:`settings_key`): ``controller.los`` for LoS guidance, the NMPC settings of the
+    kind (:meth:`~sailnav.study.scenario.ControllerSpec.nmpc_settings`) otherwise. At most
+    16 controllers are kept (the oldest goes first).
     """
     spec = sc.controller
     settings = spec.los if spec.kind == "los" else spec.nmpc_settings()
-    return _controller(sc.boat, model_options(sc), settings)
+    options = model_options(sc)
+    key = (sc.boat, options, settings_key(settings))
+    ctrl = _CONTROLLERS.get(key)
+    if ctrl is None:
+        ctrl = _build_controller(sc.boat, options, settings)
+        while len(_CONTROLLERS) >= _MAX_CONTROLLERS:
+            _CONTROLLERS.pop(next(iter(_CONTROLLERS)))
+        _CONTROLLERS[key] = ctrl
+    return ctrl

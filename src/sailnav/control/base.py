@@ -37,11 +37,15 @@ class ReferenceWindow:
     switching
         Optional flags, one per sample: the reference is in a planned tack switch there
         (the planner's deliberate passage through the wind).
+    goal
+        Optional ``(x, y)`` the path leads to (the planner's goal), for a controller that
+        leaves the path (the tack pilot's beat heads there).
     """
 
     t: np.ndarray
     values: np.ndarray
     switching: np.ndarray | None = None
+    goal: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t, dtype=float)
@@ -52,6 +56,8 @@ class ReferenceWindow:
         if self.switching is not None:
             sw = np.asarray(self.switching, dtype=bool).reshape(len(t))
             object.__setattr__(self, "switching", sw)
+        if self.goal is not None:
+            object.__setattr__(self, "goal", np.asarray(self.goal, dtype=float).reshape(2))
 
     def switching_near(self, times: np.ndarray, pad: float = 0.0) -> np.ndarray:
         """Whether a planned switch is within ``pad`` seconds of each of ``times``."""
@@ -98,6 +104,7 @@ class ReferenceWindow:
         object.__setattr__(out, "t", self.t - offset)
         object.__setattr__(out, "values", self.values)
         object.__setattr__(out, "switching", self.switching)
+        object.__setattr__(out, "goal", self.goal)
         return out
 
     @classmethod

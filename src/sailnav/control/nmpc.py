@@ -20,6 +20,7 @@ from sailnav.control.base import ReferenceWindow, StepInfo
 from sailnav.control.compile import compiled_function, compiled_library, compiled_nlpsol
 from sailnav.control.ocp import NU, NZ, OCP, build_ocp, stage_dynamics
 from sailnav.control.settings import NMPCSettings, parse_nmpc_settings
+from sailnav.control.tacking import TackPilot
 from sailnav.model.yacht import YachtModel
 
 __all__ = ["NMPC", "solver_options"]
@@ -197,6 +198,11 @@ class NMPC:
         self._hard_rows = (np.asarray(self.ocp.equality, dtype=bool) if soft
                            else np.ones(self.ocp.n_g, dtype=bool))
         self._soft_shortfall = 0.0
+        self.pilot: TackPilot | None = None
+        """The controller's own tack decision (aware, ``tacking.mode = "beat"``)."""
+        if self.settings.aware and c.tacking.mode == "beat":
+            span = self.settings.dt * (self.settings.horizon + 1) + c.sign_lookahead
+            self.pilot = TackPilot(c.tacking, self.settings.dt, span)
         self.dt = self.settings.dt
         n = self.settings.horizon
         self._phi1 = stage_dynamics(self.prediction_model, self.dt, self.settings.rk4_steps)
@@ -228,6 +234,14 @@ class NMPC:
         self._schedule: np.ndarray | None = None
         self.n_steps = 0
         self.n_failed = 0
+        if getattr(self, "pilot", None) is not None:
+            self.pilot.reset()
+
+    def use_polar(self, polar: object, tws: float | None = None) -> None:
+        """The speed polar the tack pilot's beat takes its speeds from (``speed_at``)."""
+        if self.pilot is not None:
+            self.pilot.polar = polar
+            self.pilot.polar_tws = tws
 
     def set_previous_input(self, u: np.ndarray) -> None:
         """The input applied before the first step (enters the input-rate penalty)."""
@@ -455,6 +469,8 @@ class NMPC:
             x_meas = x
             if x.size != 8 or not np.all(np.isfinite(x)):
                 raise ValueError("the measured state is not a finite 8-vector")
+            if self.pilot is not None and isinstance(reference, ReferenceWindow):
+                reference = self.pilot.shape(t, x, reference, np.asarray(wind, dtype=float))
             ref = self._reference(reference, t, x[3])
             ref_meas = ref
             wind_h = self._wind(wind, wind_forecast)
@@ -480,6 +496,9 @@ class NMPC:
         info = StepInfo(status=status, success=ok, iterations=iters)
         info.extra.update(constraint_violation=float(viol), signs=sign, cold_retry=retried,
                           tack_suspended=self._tacking, soft_shortfall=self._soft_shortfall)
+        if self.pilot is not None:
+            info.extra["tack_event"] = self.pilot.last_event
+            info.extra["beating"] = self.pilot.active
         if ok:
             self._w = w
             self._lam_x = np.asarray(sol["lam_x"]).ravel()

@@ -15,8 +15,8 @@ from pydantic import Field, ValidationInfo, field_validator
 from sailnav.errors import ConfigError, validate_mapping
 from sailnav.schema import Strict, bounded
 
-__all__ = ["MAX_ITER", "MAX_ITER_COLD", "QPSOLS", "SOLVERS", "ConstraintSettings", "NMPCSettings", "Weights",
-           "parse_nmpc_settings"]
+__all__ = ["MAX_ITER", "MAX_ITER_COLD", "QPSOLS", "SOLVERS", "ConstraintSettings",
+           "NMPCSettings", "TackSettings", "Weights", "parse_nmpc_settings"]
 
 SOLVERS = ("sqpmethod", "fatrop", "ipopt", "rti")
 """``sqpmethod`` (SQP, exact Hessian convexified by eigenvalue clipping, QPs by ``qpsol``),
@@ -67,6 +67,53 @@ class Weights(Strict):
     rate_delta_r: Weight = 5.0
     rate_delta_s_bar: Weight = 5.0
     terminal: Weight = 5.0
+
+
+class TackSettings(Strict):
+    """The aware controller's own tack decision (:mod:`sailnav.control.tacking`).
+
+    Parameters
+    ----------
+    mode
+        ``"beat"``: when the reference's course heads into the wind, beat towards it (the
+        controller decides its tacks); ``"reference"``: follow the reference's tacks only
+        (the paper's controller, which refuses a tack the reference did not plan).
+    beat_angle_deg
+        Close-hauled true wind angle of the beat (deg): the model's best upwind VMG angle,
+        55 deg at 2.5-6 m/s (``sailnav polar``).
+    margin_deg
+        Hysteresis (deg) of the switch between following and beating: the reference's
+        course counts as heading into the wind within ``beat_angle - margin`` of it and
+        as sailable again beyond ``beat_angle + margin``.
+    lookahead
+        Seconds ahead on the reference of the point the beat heads for (its course is the
+        direction to that point).
+    target
+        What the beat heads for: ``"goal"``, the goal the reference leads to
+        (``ReferenceWindow.goal``, its last point when it has none); ``"lookahead"``, the
+        reference's point ``lookahead`` seconds ahead.
+    band
+        Half-width (m) of the corridor about the wind axis through the target: the boat
+        tacks when it is farther than this to the side it is sailing towards.
+    layline_margin_deg
+        The boat tacks for the target when it lies this far (deg) beyond the other tack's
+        close-hauled course (the lay line plus an allowance for leeway and the tack's loss).
+    min_interval
+        Shortest time (s) between two decisions (no dithering).
+    turn_time
+        Duration (s) of the tack's heading turn in the shaped reference; the
+        controllability rows are suspended over it (with ``tack_pad``).
+    """
+
+    mode: Literal["beat", "reference"] = "beat"
+    beat_angle_deg: Annotated[float, Field(gt=20.0, lt=90.0)] = 55.0
+    margin_deg: _upto(30.0) = 5.0
+    lookahead: _upto(120.0, gt=True) = 10.0
+    target: Literal["goal", "lookahead"] = "goal"
+    band: _upto(1000.0, gt=True) = 60.0
+    layline_margin_deg: _upto(30.0) = 5.0
+    min_interval: _upto(600.0) = 8.0
+    turn_time: _upto(30.0, gt=True) = 7.0
 
 
 class ConstraintSettings(Strict):
@@ -124,6 +171,8 @@ class ConstraintSettings(Strict):
     scales
         Normalisation overrides per family (defaults: ``eps_v``, ``eps_r``, 1 m/s for roll,
         100 N for surge); each margin row is divided by its scale.
+    tacking
+        The controller's own tack decision (:class:`TackSettings`).
     """
 
     sway: bool = True
@@ -144,6 +193,7 @@ class ConstraintSettings(Strict):
     slack_l2: _upto(1e8) = 10.0
     resistance: Literal["table", "cubic"] = "table"
     scales: dict[Family, _upto(1e6, gt=True)] = Field(default_factory=dict)
+    tacking: TackSettings = TackSettings()
 
 
 MAX_HORIZON = 50

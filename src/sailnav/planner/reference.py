@@ -294,7 +294,7 @@ def _best_tack(plan: PlanResult, r: float, theta: float) -> int:
 
 
 def _build(out: np.ndarray, t0: float, dt_int: float, n: int, frac: float, substeps: int,
-           n_samples: int | None) -> Reference:
+           n_samples: int | None, goal: Any = None) -> Reference:
     rows = out[: n + 1]
     arrival = t0 + dt_int * frac if frac >= 0.0 else float("nan")
     idx = np.arange(0, n + 1, substeps)
@@ -306,7 +306,7 @@ def _build(out: np.ndarray, t0: float, dt_int: float, n: int, frac: float, subst
         idx = np.append(idx, n)
         t = np.append(t, t0 + dt_int * idx[-2] + dt_int * substeps)
     sel = rows[idx]
-    return Reference(t=t, values=sel[:, :4], switching=sel[:, 5] > 0.5,
+    return Reference(t=t, values=sel[:, :4], switching=sel[:, 5] > 0.5, goal=goal,
                      tack=sel[:, 4].astype(np.int8), arrival_time=arrival)
 
 
@@ -361,7 +361,7 @@ def rollout(plan: PlanResult, start: Any, goal: Any, wind: Wind, *, tack: int | 
     n, frac = _run(x0, y0, int(tack) - 1, gx, gy, dt_int, beta, -1, _switch_steps(plan, dt_int),
                    0.0, 0.0, np.nan, *_plan_arrays(plan), rule_code(rule), coast, out,
                    np.zeros(3))
-    return _build(out, t0, dt_int, n, frac, substeps, None)
+    return _build(out, t0, dt_int, n, frac, substeps, None, goal=(gx, gy))
 
 
 class OnlinePlanner:
@@ -472,7 +472,8 @@ class OnlinePlanner:
                 self._switch = (t + self._info[0] * self._dt_int, self._info[1], self._info[2])
             elif n > 0 and self._out[0, 5] < 0.5:
                 self._zeta = self._out[0, 6]
-        return _build(self._out, t, self._dt_int, n, frac, self.substeps, self.horizon + 1)
+        return _build(self._out, t, self._dt_int, n, frac, self.substeps, self.horizon + 1,
+                      goal=self.goal)
 
 
 def compile_reference_kernels(plan: PlanResult) -> None:

@@ -185,4 +185,8 @@ def controller(sc: Scenario):  # noqa: ANN201 - a Controller
         while len(_CONTROLLERS) >= _MAX_CONTROLLERS:
             _CONTROLLERS.pop(next(iter(_CONTROLLERS)))
         _CONTROLLERS[key] = ctrl
+    if getattr(ctrl, "pilot", None) is not None:
+        # The beat's speed comes from the polar the planner is given, at this wind speed.
+        ctrl.use_polar(polar(sc.boat, options, sc.planner.polar, float(sc.wind.speed)),
+                       float(sc.wind.speed))
     return ctrl

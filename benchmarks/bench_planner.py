@@ -25,8 +25,8 @@ from sailnav.planner import (
     PlannerProblem,
     compile_kernels,
     load_polar,
+    monte_carlo,
     rollout,
-    simulate,
     solve,
 )
 from sailnav.wind import ConstantWind
@@ -131,7 +131,7 @@ def bench_fine(repeat: int) -> None:
 def bench_montecarlo(repeat: int) -> None:
     print("\nMonte Carlo, 2000 paths, dt = 0.01, from (1.8, 0), sigma = 0.1, g = 4", flush=True)
     plan = solve(PlannerProblem.reference(g=4, volatility=0.1))
-    mc, best, med = timed(lambda: simulate(plan, (1.8, 0.0, 1), 2000,
+    mc, best, med = timed(lambda: monte_carlo(plan, (1.8, 0.0, 1), 2000,
                                            np.random.default_rng(2024), dt=0.01), repeat)
     rel = mc.mean / mc.value - 1.0
     report("wall time (s), best / median", f"{best:.3f} / {med:.3f}", "<= 1.0", best <= 1.0)
@@ -139,7 +139,7 @@ def bench_montecarlo(repeat: int) -> None:
            "within 1 %", abs(rel) <= 0.01)
     report("  standard error of the mean", f"{mc.std_error:.3f}", "-", None)
     plan_a = solve(PlannerProblem.reference(g=4, volatility=0.05, drift=0.1))
-    mca = simulate(plan_a, (1.8, 0.0, 1), 2000, np.random.default_rng(2024), dt=0.01)
+    mca = monte_carlo(plan_a, (1.8, 0.0, 1), 2000, np.random.default_rng(2024), dt=0.01)
     rel = mca.mean / mca.value - 1.0
     report("  sigma 0.05, a 0.1: mean vs V", f"{mca.mean:.3f} vs {mca.value:.3f} "
            f"({100 * rel:+.2f} %)", "within 1 %", abs(rel) <= 0.01)

@@ -168,7 +168,7 @@ def test_reference_granularity_must_be_a_sensible_integer():
 def test_monte_carlo_refuses_unreachable_starts_and_non_finite_steps():
     import numpy as np
 
-    from sailnav.planner import simulate
+    from sailnav.planner import monte_carlo
 
     plan = solve(PlannerProblem.reference(g=1).with_changes(r_max=0.5))
     rng = np.random.default_rng(0)
@@ -176,10 +176,10 @@ def test_monte_carlo_refuses_unreachable_starts_and_non_finite_steps():
                         ({"dt": 0.01, "t_max": math.inf}, "t_max"),
                         ({"dt": 1e-9, "record": 5}, "record")]:
         with pytest.raises(ConfigError) as err:
-            simulate(plan, (0.4, 0.0, 1), 5, rng, **kwargs)
+            monte_carlo(plan, (0.4, 0.0, 1), 5, rng, **kwargs)
         assert err.value.key == key
     with pytest.raises(ConfigError, match="theta must be finite"):
-        simulate(plan, (0.4, math.nan, 1), 5, rng, 0.01)
+        monte_carlo(plan, (0.4, math.nan, 1), 5, rng, 0.01)
 
 
 def test_planner_table_that_is_not_a_table_is_a_config_error(tmp_path):

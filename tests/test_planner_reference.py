@@ -8,9 +8,9 @@ from sailnav.planner import (
     OnlinePlanner,
     PlannerProblem,
     heading_of,
+    monte_carlo,
     relative_state,
     rollout,
-    simulate,
     solve,
     tack_from_heading,
     tack_side,
@@ -95,7 +95,7 @@ def test_rotating_wind_rollouts_match_the_relative_monte_carlo(stochastic):
     plan, start = stochastic, (1.93, 0.39, 2)
     assert relative_state((0, 0), (1.93 * np.cos(0.39), -1.93 * np.sin(0.39)), np.pi)[1] \
         == pytest.approx(0.39)
-    mc = simulate(plan, start, 2000, np.random.default_rng(1), dt=0.02)
+    mc = monte_carlo(plan, start, 2000, np.random.default_rng(1), dt=0.02)
     assert abs(mc.mean / mc.value - 1.0) < 0.01
     ned = _ned_arrivals(plan, plan.problem.drift, start)
     se = np.hypot(ned.std(ddof=1) / np.sqrt(ned.size), mc.std_error)

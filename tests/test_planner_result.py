@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sailnav.errors import ConfigError
-from sailnav.planner import PlannerProblem, PlanResult, rollout, simulate, solve
+from sailnav.planner import PlannerProblem, PlanResult, monte_carlo, rollout, solve
 from sailnav.planner.cli import plan_main
 from sailnav.wind import ConstantWind
 
@@ -66,7 +66,7 @@ def test_save_load_round_trip(plan, tmp_path):
 
 
 def test_plots(plan):
-    mc = simulate(plan, (1.8, 0.0, 1), 20, np.random.default_rng(0), dt=0.02, record=3)
+    mc = monte_carlo(plan, (1.8, 0.0, 1), 20, np.random.default_rng(0), dt=0.02, record=3)
     fig = plan.plot(paths=mc)
     assert len(fig.axes) >= 4
     assert plan.plot_value(2).get_title() == "value, tack 2"

@@ -2,11 +2,11 @@
 
 Typical use::
 
-    from sailnav.planner import PlannerProblem, solve, simulate, rollout, OnlinePlanner
+    from sailnav.planner import PlannerProblem, solve, monte_carlo, rollout, OnlinePlanner
 
     plan = solve(PlannerProblem.reference(g=4, volatility=0.1))
     plan.value_at(1.8, 0.0, 1)                       # expected time from (r, theta, tack)
-    mc = simulate(plan, (1.8, 0.0, 1), 2000, np.random.default_rng(1), dt=0.01)
+    mc = monte_carlo(plan, (1.8, 0.0, 1), 2000, np.random.default_rng(1), dt=0.01)
     ref = rollout(plan, start, goal, wind)           # open-loop X_d(t) in the NED frame
     online = OnlinePlanner(plan, goal)               # re-planned reference every step
     online.step(t, position, wind_speed, wind_direction_to)
@@ -17,7 +17,7 @@ See ``docs/planner.md`` for the model, the scheme, the conventions and the decis
 from sailnav.planner.controls import REFERENCE_POLAR, ControlSet, load_polar
 from sailnav.planner.grid import Grid
 from sailnav.planner.lookup import RULES
-from sailnav.planner.montecarlo import MonteCarloResult, simulate
+from sailnav.planner.montecarlo import MonteCarloResult, monte_carlo
 from sailnav.planner.problem import (
     PUBLISHED_SCHEME,
     GridSettings,
@@ -56,9 +56,9 @@ __all__ = [
     "compile_kernels",
     "heading_of",
     "load_polar",
+    "monte_carlo",
     "relative_state",
     "rollout",
-    "simulate",
     "solve",
     "tack_from_heading",
     "tack_side",

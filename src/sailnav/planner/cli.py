@@ -25,7 +25,7 @@ from sailnav.cliargs import number_arg, seed_arg
 from sailnav.errors import ConfigError, OutputError
 from sailnav.exitcodes import ExitCode
 from sailnav.io import atomic_path, atomic_write_text, ensure_writable, jsonable, package_versions
-from sailnav.planner.montecarlo import simulate
+from sailnav.planner.montecarlo import monte_carlo
 from sailnav.planner.problem import (
     DEFAULT_MAX_MEMORY_MB,
     MAX_DRIFT,
@@ -145,7 +145,7 @@ def plan_main(argv: list[str] | None = None) -> int:
         mc = None
         if start is not None:
             dt = _mc_dt(ns, plan, start)
-            mc = simulate(plan, start, ns.mc, np.random.default_rng(ns.seed), dt, record=5)
+            mc = monte_carlo(plan, start, ns.mc, np.random.default_rng(ns.seed), dt, record=5)
             summary["monte_carlo"] = {"start": list(mc.start), "n_paths": ns.mc, "dt": dt,
                                       "seed": ns.seed, "mean": mc.mean,
                                       "std_error": mc.std_error, "value": mc.value}

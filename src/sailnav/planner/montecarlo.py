@@ -29,7 +29,7 @@ if TYPE_CHECKING:
 
     from sailnav.planner.result import PlanResult
 
-__all__ = ["MonteCarloResult", "simulate"]
+__all__ = ["MonteCarloResult", "monte_carlo"]
 
 
 @njit(cache=True)
@@ -154,7 +154,7 @@ class MonteCarloResult:
         return plot_arrival(self, **kwargs)
 
 
-def simulate(plan: PlanResult, start: tuple[float, float, int], n_paths: int,
+def monte_carlo(plan: PlanResult, start: tuple[float, float, int], n_paths: int,
              rng: np.random.Generator, dt: float, *, t_max: float | None = None,
              rule: str = "majority", record: int = 0, threads: int | str = "auto"
              ) -> MonteCarloResult:

@@ -166,13 +166,13 @@ def solve(problem: PlannerProblem, polar: Polar | None = None, *,
 
 def compile_kernels() -> None:
     """Compile (or load from the on-disk cache) every planner kernel on a tiny problem."""
-    from sailnav.planner.montecarlo import simulate
+    from sailnav.planner.montecarlo import monte_carlo
     from sailnav.planner.reference import compile_reference_kernels
 
     for step in ("rowwise", "standard"):
         p = PlannerProblem.reference(g=1, volatility=0.1, step=step).with_changes(r_max=0.3)
         plan = solve(p)
-    simulate(plan, (0.25, 0.0, 1), n_paths=2, rng=np.random.default_rng(0), dt=0.05)
+    monte_carlo(plan, (0.25, 0.0, 1), n_paths=2, rng=np.random.default_rng(0), dt=0.05)
     plan.value_at(0.2, 0.0, 1)
     plan.policy_at(0.2, 0.0, 1)
     compile_reference_kernels(plan)

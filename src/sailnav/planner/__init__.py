@@ -1,4 +1,7 @@
-"""The minimum-expected-time stochastic sailing planner (Miles and Vladimirsky).
+"""The stochastic sailing planners: minimum expected time, and the best chance of a deadline.
+
+The expected-time planner follows Miles and Vladimirsky; the deadline planner computes the
+largest probability of arriving within a time ``s``, for every ``s`` (Wang et al.).
 
 Typical use::
 
@@ -11,10 +14,19 @@ Typical use::
     online = OnlinePlanner(plan, goal)               # re-planned reference every step
     online.step(t, position, wind_speed, wind_direction_to)
 
+    risk = solve_deadline(problem, 90.0)             # P(arrive within s) for all s <= 90
+    risk.value_at(1.8, 0.0, 1, 60.0)                 # best probability of arriving by s = 60
+    mc = monte_carlo_deadline(risk, (1.8, 0.0, 1), 60.0, 2000, rng, dt=0.01)
+    ref = rollout_deadline(risk, start, goal, wind, deadline=60.0)
+
 See ``docs/planner.md`` for the model, the scheme, the conventions and the decisions.
 """
 
 from sailnav.planner.controls import REFERENCE_POLAR, ControlSet, load_polar
+from sailnav.planner.deadline import DeadlineSettings, solve_deadline
+from sailnav.planner.deadline_montecarlo import monte_carlo_deadline
+from sailnav.planner.deadline_reference import OnlineDeadlinePlanner, rollout_deadline
+from sailnav.planner.deadline_result import DeadlineResult, DeadlineStats
 from sailnav.planner.grid import Grid
 from sailnav.planner.lookup import RULES
 from sailnav.planner.montecarlo import MonteCarloResult, monte_carlo
@@ -42,9 +54,13 @@ __all__ = [
     "REFERENCE_POLAR",
     "RULES",
     "ControlSet",
+    "DeadlineResult",
+    "DeadlineSettings",
+    "DeadlineStats",
     "Grid",
     "GridSettings",
     "MonteCarloResult",
+    "OnlineDeadlinePlanner",
     "OnlinePlanner",
     "PlanResult",
     "PlannerProblem",
@@ -57,9 +73,12 @@ __all__ = [
     "heading_of",
     "load_polar",
     "monte_carlo",
+    "monte_carlo_deadline",
     "relative_state",
     "rollout",
+    "rollout_deadline",
     "solve",
+    "solve_deadline",
     "tack_from_heading",
     "tack_side",
 ]

@@ -6,11 +6,15 @@ Examples
     solve the authors' reference problem at granularity 4 with sigma = 0.1;
 ``sailnav plan scenario.toml --mc 2000 --start 80 0 1 --seed 1``
     solve the ``[planner]`` table of a TOML file and simulate 2000 paths from r = 80 m,
-    theta = 0, tack 1.
+    theta = 0, tack 1;
+``sailnav plan --reference 2 --sigma 0.1 --objective deadline --deadline 55 --mc 2000``
+    the largest probability of arriving within s for every s up to 55 (the deadline planner),
+    and 2000 paths of the deadline policy and of the expected-time policy each.
 
 Outputs in ``--out``: ``plan.nc`` (the result), ``problem.toml`` (the resolved settings),
 ``summary.json`` (statistics, seed, versions) and, unless ``--no-figures``, ``plan.png`` and
-``arrival.png``.
+``arrival.png``. With ``--objective deadline`` also ``deadline.nc`` (the deadline plan),
+``deadline_value.png``, ``deadline_policy.png`` and ``deadline_cdf.png``.
 """
 
 from __future__ import annotations
@@ -25,10 +29,18 @@ from sailnav.cliargs import number_arg, seed_arg
 from sailnav.errors import ConfigError, OutputError
 from sailnav.exitcodes import ExitCode
 from sailnav.io import atomic_path, atomic_write_text, ensure_writable, jsonable, package_versions
+from sailnav.planner.deadline import (
+    MAX_LAYERS,
+    DeadlineSettings,
+    check_deadline,
+    solve_deadline,
+)
+from sailnav.planner.deadline_montecarlo import monte_carlo_deadline
 from sailnav.planner.montecarlo import monte_carlo
 from sailnav.planner.problem import (
     DEFAULT_MAX_MEMORY_MB,
     MAX_DRIFT,
+    MAX_TIME,
     MAX_VOLATILITY,
     PlannerProblem,
 )
@@ -76,7 +88,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=seed_arg(), default=0,
                    help="Monte Carlo seed, an integer in [0, 2**63 - 1] (default 0)")
     p.add_argument("--no-figures", action="store_true", help="do not draw figures")
+    p.add_argument("--objective", choices=("expected_time", "deadline"),
+                   default="expected_time", help="expected_time (default): minimise the "
+                   "expected time; deadline: also maximise the probability of arriving "
+                   "within --deadline")
+    p.add_argument("--deadline", type=number_arg(0.0, MAX_TIME, lo_open=True), metavar="S",
+                   help=f"the deadline (s) of --objective deadline, in (0, {MAX_TIME:g}]")
+    p.add_argument("--horizon", type=number_arg(0.0, MAX_TIME, lo_open=True), metavar="H",
+                   help="largest remaining time of the deadline plan (s), at least the "
+                   "deadline (default: the deadline)")
+    p.add_argument("--ds", type=number_arg(0.0, MAX_TIME, lo_open=True), help="step of the "
+                   "remaining time (s), in (0, tack_time] (default: 1.5 dr / s_max)")
+    p.add_argument("--store-every", type=number_arg(1, MAX_LAYERS, integer=True), default=1,
+                   metavar="N", help="keep w on every N-th s layer of deadline.nc (default 1)")
     return p
+
+
+def _deadline_settings(ns: argparse.Namespace) -> DeadlineSettings | None:
+    """The deadline settings of the options, or None for the expected-time objective."""
+    if ns.objective != "deadline":
+        for opt in ("deadline", "horizon", "ds"):
+            if getattr(ns, opt) is not None:
+                raise ConfigError(f"--{opt} applies to --objective deadline only",
+                                  key=f"--{opt}")
+        return None
+    if ns.deadline is None:
+        raise ConfigError("--objective deadline needs --deadline S (s), S in (0, "
+                          f"{MAX_TIME:g}]", key="--deadline")
+    horizon = ns.deadline if ns.horizon is None else ns.horizon
+    if horizon < ns.deadline:
+        raise ConfigError(f"--horizon must be at least the deadline {ns.deadline:g} s, got "
+                          f"{horizon:g}", key="--horizon")
+    return DeadlineSettings.from_mapping({"horizon": horizon, "ds": ns.ds or "auto",
+                                          "store_every": ns.store_every}, "--deadline")
+
+
+def _interval(p: float, n: int) -> list[float]:
+    """95 % Wilson interval of a frequency ``p`` over ``n`` trials."""
+    z = 1.96
+    c = (p + z * z / (2 * n)) / (1 + z * z / n)
+    h = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return [float(c - h), float(c + h)]
 
 
 def _problem(ns: argparse.Namespace) -> PlannerProblem:
@@ -128,9 +180,13 @@ def plan_main(argv: list[str] | None = None) -> int:
     (``OUTPUT``) when the results cannot be written.
     """
     ns = build_parser().parse_args(argv)
+    risk = None
     try:
         problem = _problem(ns)
-        start = _mc_start(ns, problem) if ns.mc > 0 else None
+        settings = _deadline_settings(ns)
+        start = _mc_start(ns, problem) if ns.mc > 0 or settings is not None else None
+        if settings is not None:
+            check_deadline(problem, settings)
         out = ensure_writable(ns.out)
         plan = solve(problem)
         summary: dict = {"problem": problem.model_dump(), "grid": [plan.grid.n_r, 2,
@@ -142,8 +198,18 @@ def plan_main(argv: list[str] | None = None) -> int:
         print(f"solved {plan.grid.n_r} x {plan.grid.n_theta} x 2 nodes in "
               f"{plan.stats.sweeps} sweeps, {plan.stats.wall_time:.2f} s "
               f"(converged: {plan.stats.converged})")
-        mc = None
-        if start is not None:
+        mc = own = None
+        if settings is not None:
+            risk = solve_deadline(problem, settings)
+            w0 = float(risk.value_at(*start, ns.deadline))
+            summary["deadline"] = {"deadline": ns.deadline, "horizon": risk.horizon,
+                                   "ds": risk.ds, "layers": risk.stats.layers,
+                                   "wall_time_s": risk.stats.wall_time,
+                                   "memory_mb": risk.stats.memory_mb, "start": list(start),
+                                   "w_start": w0}
+            print(f"deadline plan: {risk.stats.layers} layers of ds = {risk.ds:.4g} s in "
+                  f"{risk.stats.wall_time:.2f} s; w(start, {ns.deadline:g}) = {w0:.4f}")
+        if start is not None and ns.mc > 0:
             dt = _mc_dt(ns, plan, start)
             mc = monte_carlo(plan, start, ns.mc, np.random.default_rng(ns.seed), dt, record=5)
             summary["monte_carlo"] = {"start": list(mc.start), "n_paths": ns.mc, "dt": dt,
@@ -151,6 +217,17 @@ def plan_main(argv: list[str] | None = None) -> int:
                                       "std_error": mc.std_error, "value": mc.value}
             print(f"V(start) = {mc.value:.4f}; Monte Carlo mean of {ns.mc} paths = "
                   f"{mc.mean:.4f} +- {mc.std_error:.4f}")
+            if risk is not None:
+                own = monte_carlo_deadline(risk, start, ns.deadline, ns.mc,
+                                           np.random.default_rng(ns.seed), dt)
+                p_own, p_neutral = float(own.cdf(ns.deadline)), float(mc.cdf(ns.deadline))
+                summary["deadline"]["monte_carlo"] = {
+                    "n_paths": ns.mc, "dt": dt, "seed": ns.seed,
+                    "p_deadline_policy": p_own, "interval_deadline_policy":
+                    _interval(p_own, ns.mc), "p_expected_time_policy": p_neutral,
+                    "interval_expected_time_policy": _interval(p_neutral, ns.mc)}
+                print(f"P(arrive by {ns.deadline:g}): deadline policy {p_own:.4f}, "
+                      f"expected-time policy {p_neutral:.4f} ({ns.mc} paths each)")
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return ExitCode.BAD_INPUT
@@ -169,6 +246,9 @@ def plan_main(argv: list[str] | None = None) -> int:
         atomic_write_text(out / "summary.json", json.dumps(jsonable(summary), indent=2,
                                                            default=str, allow_nan=False))
         written.append("summary.json")
+        if risk is not None:
+            risk.save(out / "deadline.nc")
+            written.append("deadline.nc")
         if not ns.no_figures:
             import matplotlib
 
@@ -176,6 +256,12 @@ def plan_main(argv: list[str] | None = None) -> int:
             figures = {"plan.png": plan.plot(paths=mc)}
             if mc is not None:
                 figures["arrival.png"] = mc.plot()
+            if risk is not None:
+                figures["deadline_value.png"] = risk.plot_value([ns.deadline / 2, ns.deadline],
+                                                                tack=start[2])
+                figures["deadline_policy.png"] = risk.plot_policy(ns.deadline, tack=start[2])
+                figures["deadline_cdf.png"] = risk.plot_cdf(
+                    start, baseline=mc, own=None if own is None else {ns.deadline: own})
             for name, fig in figures.items():
                 with atomic_path(out / name) as tmp:
                     fig.savefig(tmp, format="png", dpi=110)

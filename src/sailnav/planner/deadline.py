@@ -34,8 +34,8 @@ from sailnav.planner.solver import _controls, check_drift, gauss_hermite_shifts
 from sailnav.planner.threads import configure_threading, resolve_threads, threading_layer
 from sailnav.schema import Strict
 
-__all__ = ["MAX_LAYERS", "DeadlineSettings", "estimate_deadline_memory", "hull_controls",
-           "solve_deadline"]
+__all__ = ["MAX_LAYERS", "DeadlineSettings", "check_deadline", "estimate_deadline_memory",
+           "hull_controls", "solve_deadline"]
 
 MAX_LAYERS = 1_000_000
 """Largest number of ``s`` layers (``horizon / ds``)."""
@@ -114,6 +114,34 @@ def estimate_deadline_memory(grid: Grid, n_controls: int, n_layers: int, store_e
             + nodes * n_controls * 10 + nodes * 8 * 4) / 1.0e6
 
 
+def check_deadline(problem: PlannerProblem, settings: DeadlineSettings,
+                   polar: Polar | None = None) -> tuple[ControlSet, Grid, float, int, float]:
+    """Check a deadline solve without computing it: controls, grid, ``ds``, layers, memory (MB).
+
+    Raises
+    ------
+    ConfigError
+        For a bad polar, a step above ``tack_time``, too many layers or a memory estimate
+        above ``solver.max_memory_mb``.
+    """
+    controls = _controls(problem, polar)
+    if settings.hull:
+        controls = hull_controls(controls)
+    grid = Grid.from_spacing(problem.target_radius, problem.r_max, problem.grid.dr,
+                             problem.grid.dtheta)
+    check_drift(problem, controls, grid.dr)
+    ds, n_s = _step(problem, settings, grid.dr, controls.max_speed)
+    n_u = controls.speed.size
+    mb = estimate_deadline_memory(grid, n_u, n_s, settings.store_every)
+    limit = problem.solver.max_memory_mb
+    if mb > limit:
+        raise ConfigError(
+            f"key 'horizon': {n_s} layers of {grid.n_r} x {grid.n_theta} x 2 nodes need about "
+            f"{mb:.0f} MB, above solver.max_memory_mb = {limit:g} MB; shorten the horizon, "
+            "raise ds or store_every, coarsen the grid or raise the limit", key="horizon")
+    return controls, grid, ds, n_s, mb
+
+
 def solve_deadline(problem: PlannerProblem, settings: DeadlineSettings | float,
                    polar: Polar | None = None) -> DeadlineResult:
     """Compute ``w`` on ``(r, theta, tack, s)`` for ``s`` up to the horizon, and its policy.
@@ -144,21 +172,8 @@ def solve_deadline(problem: PlannerProblem, settings: DeadlineSettings | float,
                           f"{type(problem).__name__}")
     if not isinstance(settings, DeadlineSettings):
         settings = DeadlineSettings.from_mapping({"horizon": settings})
-    controls = _controls(problem, polar)
-    if settings.hull:
-        controls = hull_controls(controls)
-    grid = Grid.from_spacing(problem.target_radius, problem.r_max, problem.grid.dr,
-                             problem.grid.dtheta)
-    check_drift(problem, controls, grid.dr)
-    ds, n_s = _step(problem, settings, grid.dr, controls.max_speed)
+    controls, grid, ds, n_s, mb = check_deadline(problem, settings, polar)
     n_u = controls.speed.size
-    mb = estimate_deadline_memory(grid, n_u, n_s, settings.store_every)
-    limit = problem.solver.max_memory_mb
-    if mb > limit:
-        raise ConfigError(
-            f"key 'horizon': {n_s} layers of {grid.n_r} x {grid.n_theta} x 2 nodes need about "
-            f"{mb:.0f} MB, above solver.max_memory_mb = {limit:g} MB; shorten the horizon, "
-            "raise ds or store_every, coarsen the grid or raise the limit", key="horizon")
     a, sigma, C = float(problem.drift), float(problem.volatility), float(problem.tack_time)
     gh_k, gh_f, gh_w = gauss_hermite_shifts(problem.solver.gauss_hermite, a, sigma, C,
                                             grid.dtheta)

@@ -55,7 +55,7 @@ def plot_deadline_policy(result: DeadlineResult, s: float, tack: int = 1,
     x, y = _mesh(result)
     idx = result.control[k, :, tack - 1, :].astype(np.int64)
     ang = np.where(idx >= 0, np.rad2deg(result.controls.angle[np.maximum(idx, 0)]), np.nan)
-    m = a0.pcolormesh(x, y, _periodic(ang), shading="nearest", cmap="twilight", vmin=0,
+    m = a0.pcolormesh(x, y, _periodic(ang), shading="gouraud", cmap="twilight", vmin=0,
                       vmax=180)
     fig.colorbar(m, ax=a0, label="angle off the wind (deg)")
     _frame(a0, result, f"steering, s = {k * result.ds:.4g} s, tack {tack}")

@@ -4,19 +4,63 @@ A provider is built once per run and asked every step for the :class:`ReferenceW
 the controller tracks, from the time, the boat's (measured) position and heading and the
 measured wind. ``RolloutReference`` reads a plan rolled out once before the run, at the
 clock time or from the path point nearest the boat; ``OnlineReference`` re-plans from the
-boat at every step.
+boat at every step. :func:`nominal_reference` and :func:`online_planner` build either from
+an expected-time plan or from a deadline plan (whose policy depends on the time left to the
+deadline), so every controller tracks either the same way.
 """
 
 from __future__ import annotations
 
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
 from sailnav.control.base import ReferenceWindow
-from sailnav.planner import OnlinePlanner
+from sailnav.errors import ConfigError
+from sailnav.planner import (
+    DeadlineResult,
+    OnlineDeadlinePlanner,
+    OnlinePlanner,
+    Reference,
+    rollout,
+    rollout_deadline,
+)
+from sailnav.wind.base import Wind
 
-__all__ = ["OnlineReference", "ReferenceProvider", "RolloutReference"]
+__all__ = ["OnlineReference", "ReferenceProvider", "RolloutReference", "nominal_reference",
+           "online_planner"]
+
+
+def _deadline_of(deadline: float | None) -> float:
+    if deadline is None:
+        raise ConfigError("a deadline plan needs the deadline (planner.deadline)",
+                          key="planner.deadline")
+    return float(deadline)
+
+
+def nominal_reference(plan: Any, start: Any, goal: Any, wind: Wind, *,
+                      deadline: float | None = None, **kwargs: Any) -> Reference:
+    """The plan rolled out open-loop, whichever its objective.
+
+    :func:`~sailnav.planner.rollout` for an expected-time plan,
+    :func:`~sailnav.planner.rollout_deadline` (``deadline``: clock time, s) for a deadline
+    plan; ``kwargs`` as theirs.
+    """
+    if isinstance(plan, DeadlineResult):
+        return rollout_deadline(plan, start, goal, wind, _deadline_of(deadline), **kwargs)
+    return rollout(plan, start, goal, wind, **kwargs)
+
+
+def online_planner(plan: Any, goal: Any, *, deadline: float | None = None,
+                   **kwargs: Any) -> OnlinePlanner | OnlineDeadlinePlanner:
+    """The re-planner of a plan, whichever its objective.
+
+    :class:`~sailnav.planner.OnlinePlanner`, or :class:`~sailnav.planner.OnlineDeadlinePlanner`
+    (``deadline``: clock time, s) for a deadline plan; ``kwargs`` as theirs.
+    """
+    if isinstance(plan, DeadlineResult):
+        return OnlineDeadlinePlanner(plan, goal, _deadline_of(deadline), **kwargs)
+    return OnlinePlanner(plan, goal, **kwargs)
 
 
 class ReferenceProvider(Protocol):
@@ -61,7 +105,7 @@ class RolloutReference:
 class OnlineReference:
     """The planner's policy rolled out from the boat in the measured wind at every step."""
 
-    def __init__(self, planner: OnlinePlanner):
+    def __init__(self, planner: OnlinePlanner | OnlineDeadlinePlanner):
         self.planner = planner
 
     def at(self, t: float, position: np.ndarray, heading: float,

@@ -26,9 +26,11 @@ from sailnav.loop.references import (
     OnlineReference,
     ReferenceProvider,
     RolloutReference,
+    nominal_reference,
+    online_planner,
 )
 from sailnav.model.vpp import steady_sailing_state
-from sailnav.planner import OnlinePlanner, rollout, tack_from_heading
+from sailnav.planner import tack_from_heading
 from sailnav.sensing import Sensors
 from sailnav.sim.simulate import Limits, Plant, Status
 from sailnav.study import cache
@@ -90,16 +92,19 @@ class Legs:
     def _plan(self, position: np.ndarray, heading: float, t0: float,
               w0: tuple[float, float]) -> ReferenceProvider:
         sc, dtc = self.sc, self.sc.sim.dt_control
-        plan = cache.plan(sc, self.index)
+        plan = cache.leg_plan(sc, self.index)
         tack = int(tack_from_heading(heading, w0[1]))
-        nominal = rollout(plan, position, self.goal, reference_wind(sc, self.env.wind, w0, t0),
-                          tack=tack, t0=t0, dt=dtc, t_max=sc.duration - t0 + 20 * dtc,
-                          rule=sc.planner.rule, switch_motion=sc.planner.switch_motion)
+        nominal = nominal_reference(plan, position, self.goal,
+                                    reference_wind(sc, self.env.wind, w0, t0),
+                                    deadline=sc.planner.deadline, tack=tack, t0=t0, dt=dtc,
+                                    t_max=sc.duration - t0 + 20 * dtc, rule=sc.planner.rule,
+                                    switch_motion=sc.planner.switch_motion)
         self._nominal.append(nominal)
         self._starts.append(t0)
         if sc.planner.mode == "online":
-            online = OnlinePlanner(plan, self.goal, dt=dtc, horizon=self.horizon,
-                                   rule=sc.planner.rule, switch_motion=sc.planner.switch_motion)
+            online = online_planner(plan, self.goal, deadline=sc.planner.deadline, dt=dtc,
+                                    horizon=self.horizon, rule=sc.planner.rule,
+                                    switch_motion=sc.planner.switch_motion)
             if self.index > 0:
                 online.reset(tack)
             return OnlineReference(online)

@@ -20,8 +20,8 @@ from sailnav.model.polar import Polar
 from sailnav.model.yacht import YachtModel
 from sailnav.study.scenario import Scenario
 
-__all__ = ["boat", "controller", "model", "nominal_model", "plan", "plant", "plant_model",
-           "polar"]
+__all__ = ["boat", "controller", "deadline_plan", "leg_plan", "model", "nominal_model", "plan",
+           "plant", "plant_model", "polar"]
 
 
 @functools.lru_cache(maxsize=16)
@@ -127,6 +127,29 @@ def plan(sc: Scenario, leg: int = 0):  # noqa: ANN201 - PlanResult
     return _plan(sc.boat, model_options(sc), json.dumps(planner_problem(sc, leg),
                                                         sort_keys=True),
                  sc.planner.polar, float(sc.wind.speed), sc.source)
+
+
+@functools.lru_cache(maxsize=2)
+def _deadline_plan(path: str, options: ModelOptions, problem_json: str,  # noqa: ANN202
+                   polar_source: str, tws: float, horizon: float, source: str = "scenario"):
+    from sailnav.planner import PlannerProblem, solve_deadline
+
+    problem = PlannerProblem.from_mapping(json.loads(problem_json), f"{source} [planner]")
+    pol = polar(path, options, polar_source, tws) if polar_source == "model" else None
+    return solve_deadline(problem, horizon, pol)
+
+
+def deadline_plan(sc: Scenario, leg: int = 0):  # noqa: ANN201 - DeadlineResult
+    """The deadline plan of a scenario's leg, up to ``planner.deadline`` (cached, 2 kept)."""
+    return _deadline_plan(sc.boat, model_options(sc), json.dumps(planner_problem(sc, leg),
+                                                                 sort_keys=True),
+                          sc.planner.polar, float(sc.wind.speed), float(sc.planner.deadline),
+                          sc.source)
+
+
+def leg_plan(sc: Scenario, leg: int = 0):  # noqa: ANN201 - PlanResult or DeadlineResult
+    """The plan a leg steers by: the deadline plan or the expected-time plan (``objective``)."""
+    return deadline_plan(sc, leg) if sc.planner.objective == "deadline" else plan(sc, leg)
 
 
 @functools.lru_cache(maxsize=16)

@@ -109,6 +109,14 @@ def _events(t: np.ndarray, aw: np.ndarray, fallback: np.ndarray, arrivals: list[
     return sorted(ev, key=lambda e: e["t"])
 
 
+def _by_deadline(scenario: dict, arrival: float) -> float:
+    """1.0 if the final goal was reached by ``planner.deadline`` (s), 0.0 if not, else NaN."""
+    deadline = (scenario.get("planner") or {}).get("deadline")
+    if deadline is None:
+        return float("nan")
+    return float(bool(np.isfinite(arrival) and arrival <= float(deadline)))
+
+
 def _timing(prefix: str, ms: np.ndarray, with_min: bool = False) -> dict[str, float]:
     """Median, 95th percentile and maximum (and minimum) of step times in ms (NaN: none)."""
     ms = ms[np.isfinite(ms)]
@@ -273,7 +281,8 @@ class RunResult:
         Arrival refers to the final goal; ``min_distance`` (closest approach) to the goal of
         the leg sailed at the end (the final goal, unless a mission ended on an earlier leg);
         ``final_distance`` to the final goal; ``elapsed_time`` is the arrival time at the
-        final goal; ``legs_completed`` counts goals reached.
+        final goal; ``legs_completed`` counts goals reached; ``arrived_by_deadline`` is 1 if
+        the final goal was reached by ``planner.deadline`` (NaN without one).
         """
         ds = self.data
         t = ds.time.values
@@ -309,6 +318,7 @@ class RunResult:
             "arrival_time": last["arrival_time"],
             "arrived": float(np.isfinite(last["arrival_time"])),
             "elapsed_time": last["arrival_time"],
+            "arrived_by_deadline": _by_deadline(self.scenario, last["arrival_time"]),
             "legs_total": len(goals),
             "legs_completed": int(sum(np.isfinite(g["arrival_time"]) for g in self.legs)),
             "n_tacks": sum(e["kind"] == "tack" for e in self.events),

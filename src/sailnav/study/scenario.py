@@ -119,6 +119,13 @@ class PlannerSpec(Strict):
     which the random part of the wind can turn into the no-go zone; ``"planner"``: the wind
     the planner's model expects (the direction at t = 0 turning at the planner's
     ``drift``), which differs from the true wind's when the two drifts differ.
+
+    ``objective``: ``"expected_time"`` (the minimum-expected-time planner) or ``"deadline"``
+    (the largest probability of arriving within ``deadline`` seconds of the start; the plan
+    is computed for every remaining time up to ``deadline`` and the boat steers with the
+    policy of the time left). ``deadline`` (s, in (0, 86400]) is required with
+    ``"deadline"``; with ``"expected_time"`` it is optional and only sets the
+    ``arrived_by_deadline`` metric.
     """
 
     mode: Literal["rollout", "online"] = "rollout"
@@ -137,6 +144,15 @@ class PlannerSpec(Strict):
     rule: Literal["nearest", "majority"] = "majority"
     switch_motion: Literal["hold", "coast"] = "coast"
     max_memory_mb: Annotated[float, Field(gt=0, le=1.0e7, allow_inf_nan=False)] = 2000.0
+    objective: Literal["expected_time", "deadline"] = "expected_time"
+    deadline: Annotated[float, Field(gt=0, le=86400.0, allow_inf_nan=False)] | None = None
+
+    @model_validator(mode="after")
+    def _deadline_given(self) -> PlannerSpec:
+        if self.objective == "deadline" and self.deadline is None:
+            raise ValueError("objective = 'deadline' needs deadline = S: the time (s) from the "
+                             "start by which to arrive, in (0, 86400]")
+        return self
 
     @model_validator(mode="after")
     def _rollout_only(self) -> PlannerSpec:
@@ -427,6 +443,11 @@ def check_planner(sc: Scenario) -> Scenario:
 
     for leg in range(len(sc.legs)):
         PlannerProblem.from_mapping(planner_problem(sc, leg), f"{sc.source} [planner]")
+    if sc.planner.objective == "deadline" and len(sc.legs) > 1:
+        raise ConfigError(f"{sc.source}: key 'planner.objective': 'deadline' plans one leg "
+                          f"(the deadline counts from the start), this scenario has "
+                          f"{len(sc.legs)}; use one goal or objective = 'expected_time'",
+                          source=sc.source, key="planner.objective")
     return sc
 
 

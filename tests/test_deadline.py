@@ -148,3 +148,18 @@ def test_bad_settings_are_refused_before_computing():
         solve_deadline(PlannerProblem.reference(g=1, max_memory_mb=1.0), 80.0)
     with pytest.raises(ConfigError, match="deadline"):
         monte_carlo_deadline(_solved(1, 0.1), START, 500.0, 10, np.random.default_rng(0), 0.1)
+
+
+@pytest.mark.slow
+def test_at_g4_the_deadline_policys_own_frequency_matches_w_within_sampling_error():
+    problem = PlannerProblem.reference(g=4, volatility=0.1)
+    plan = solve(problem)
+    neutral = monte_carlo(plan, START, 4000, np.random.default_rng(2024), dt=0.01)
+    deadline = float(np.median(neutral.times))
+    res = solve_deadline(problem, deadline)
+    own = monte_carlo_deadline(res, START, deadline, 4000, np.random.default_rng(2024), dt=0.01)
+    p, w = float(own.cdf(deadline)), float(res.value_at(*START, deadline))
+    se = np.sqrt(p * (1 - p) / own.times.size)
+    assert abs(p - w) <= 3 * se
+    d = (own.times <= deadline).astype(float) - (neutral.times <= deadline)
+    assert d.mean() - 1.96 * d.std(ddof=1) / np.sqrt(d.size) > 0.0

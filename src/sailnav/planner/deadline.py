@@ -225,13 +225,10 @@ def solve_deadline(problem: PlannerProblem, settings: DeadlineSettings | float,
                 beta = 0.0
             hi = lo if beta == 0.0 else lo + 1
             cur = ring[k % n_ring]
-            cur[1:] = 0.0
             dk.step_layer(prev, cur, ctrl[k], switch[k], foot_i, foot_f, foot_p,
                           ring[lo % n_ring], ring[hi % n_ring], beta, allow, gh_k, gh_f,
                           gh_w, reach + 1, row_lo, row_hi, span, fallback)
             ctrl[k, 0] = fallback[0]
-            if reach + 1 < grid.n_r:
-                ctrl[k, reach + 1:] = fallback[reach + 1:]
             if k in slot:
                 value[slot[k]] = cur
     finally:

@@ -204,7 +204,8 @@ def step_layer(prev, w, ctrl, switch, foot_i, foot_f, foot_p, sw_lo, sw_hi, beta
     gh_k, gh_f, gh_w
         Gauss-Hermite shifts of the wind during the switch (whole cells, fractions, weights).
     n_rows : int
-        Rows computed (the others lie outside the reachable cone).
+        Rows computed; rows ``n_rows ..`` lie outside the reachable cone and get ``w = 0``
+        and the tie-break policy.
     row_lo, row_hi : float64[n_r, 2]
         Smallest and largest value of each row of layer ``k - 1`` (from :func:`smooth`).
     span : int
@@ -215,11 +216,16 @@ def step_layer(prev, w, ctrl, switch, foot_i, foot_f, foot_p, sw_lo, sw_hi, beta
     """
     n_r, _, n_t, n_u = foot_i.shape
     n_gh = gh_k.shape[0]
-    for idx in prange((n_rows - 1) * 2 * n_t):
+    for idx in prange((n_r - 1) * 2 * n_t):
         i = 1 + idx // (2 * n_t)
         rem = idx - (i - 1) * 2 * n_t
         q = rem // n_t
         j = rem - q * n_t
+        if i >= n_rows:
+            w[i, q, j] = 0.0
+            ctrl[i, q, j] = fallback[i, q, j]
+            switch[i, q, j] = 0
+            continue
         mx = 0.0
         mn = 1.0
         for m in range(max(0, i - span), min(n_r, i + span + 1)):

@@ -108,8 +108,10 @@ def bench(g: int, sigma: float, n: int, dt: float, seed: int) -> None:
     print(f"  P(arrive by the deadline): deadline policy {c['p_deadline']:.4f}, risk-neutral "
           f"{c['p_neutral']:.4f}; paired difference {c['diff']:+.4f} [{lo:+.4f}, {hi:+.4f}] "
           f"(95 %)  {'ok' if lo > 0 else 'MISSED'}")
-    print(f"  w(start, deadline) = {c['w']:.4f} against the deadline policy's own "
-          f"{c['p_deadline']:.4f} (the scheme's first-order error)")
+    se = np.sqrt(c["p_deadline"] * (1 - c["p_deadline"]) / c["n"])
+    print(f"  w(start, deadline) = {c['w']:.4f} against the deadline policy's own frequency "
+          f"{c['p_deadline']:.4f} +- {se:.4f} (difference {c['w'] - c['p_deadline']:+.4f}: "
+          "sampling error and the scheme's first-order error)")
     pairs = zip(c["q_w"], c["q_cdf"], strict=True)
     ok = all(w >= p - 2.6 * np.sqrt(p * (1 - p) / c["n"]) for w, p in zip(c["q_w"], c["q_cdf"],
                                                                           strict=True))

@@ -6,6 +6,8 @@ import functools
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sailnav.errors import ConfigError
 from sailnav.planner import (
@@ -163,3 +165,15 @@ def test_at_g4_the_deadline_policys_own_frequency_matches_w_within_sampling_erro
     assert abs(p - w) <= 3 * se
     d = (own.times <= deadline).astype(float) - (neutral.times <= deadline)
     assert d.mean() - 1.96 * d.std(ddof=1) / np.sqrt(d.size) > 0.0
+
+
+@settings(max_examples=6, deadline=None)
+@given(sigma=st.floats(0.0, 0.3), drift=st.floats(-0.05, 0.05), tack_time=st.floats(0.5, 4.0))
+def test_w_stays_a_non_decreasing_probability_for_any_wind_and_tack_time(sigma, drift,
+                                                                          tack_time):
+    p = PlannerProblem.reference(g=1, volatility=sigma, drift=drift).with_changes(
+        r_max=0.6, tack_time=tack_time)
+    w = solve_deadline(p, 25.0).value
+    assert np.all((w >= 0.0) & (w <= 1.0))
+    assert np.all(np.diff(w, axis=0) >= 0.0)
+    assert np.all(w[-1, 1:] > 0.0)          # everything is reachable within 25 s here

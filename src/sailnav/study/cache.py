@@ -112,23 +112,6 @@ def planner_problem(sc: Scenario, leg: int = 0) -> dict:
             "solver": {"max_memory_mb": p.max_memory_mb}}
 
 
-@functools.lru_cache(maxsize=16)
-def _plan(path: str, options: ModelOptions, problem_json: str,  # noqa: ANN202
-          polar_source: str, tws: float, source: str = "scenario"):
-    from sailnav.planner import PlannerProblem, solve
-
-    problem = PlannerProblem.from_mapping(json.loads(problem_json), f"{source} [planner]")
-    pol = polar(path, options, polar_source, tws) if polar_source == "model" else None
-    return solve(problem, pol)
-
-
-def plan(sc: Scenario, leg: int = 0):  # noqa: ANN201 - PlanResult
-    """The solved plan of a scenario's leg (cached by its planner settings and polar)."""
-    return _plan(sc.boat, model_options(sc), json.dumps(planner_problem(sc, leg),
-                                                        sort_keys=True),
-                 sc.planner.polar, float(sc.wind.speed), sc.source)
-
-
 @functools.lru_cache(maxsize=2)
 def _deadline_plan(path: str, options: ModelOptions, problem_json: str,  # noqa: ANN202
                    polar_source: str, tws: float, horizon: float, source: str = "scenario"):
@@ -150,6 +133,23 @@ def deadline_plan(sc: Scenario, leg: int = 0):  # noqa: ANN201 - DeadlineResult
 def leg_plan(sc: Scenario, leg: int = 0):  # noqa: ANN201 - PlanResult or DeadlineResult
     """The plan a leg steers by: the deadline plan or the expected-time plan (``objective``)."""
     return deadline_plan(sc, leg) if sc.planner.objective == "deadline" else plan(sc, leg)
+
+
+@functools.lru_cache(maxsize=16)
+def _plan(path: str, options: ModelOptions, problem_json: str,  # noqa: ANN202
+          polar_source: str, tws: float, source: str = "scenario"):
+    from sailnav.planner import PlannerProblem, solve
+
+    problem = PlannerProblem.from_mapping(json.loads(problem_json), f"{source} [planner]")
+    pol = polar(path, options, polar_source, tws) if polar_source == "model" else None
+    return solve(problem, pol)
+
+
+def plan(sc: Scenario, leg: int = 0):  # noqa: ANN201 - PlanResult
+    """The solved plan of a scenario's leg (cached by its planner settings and polar)."""
+    return _plan(sc.boat, model_options(sc), json.dumps(planner_problem(sc, leg),
+                                                        sort_keys=True),
+                 sc.planner.polar, float(sc.wind.speed), sc.source)
 
 
 @functools.lru_cache(maxsize=16)

@@ -177,3 +177,17 @@ def test_w_stays_a_non_decreasing_probability_for_any_wind_and_tack_time(sigma, 
     assert np.all((w >= 0.0) & (w <= 1.0))
     assert np.all(np.diff(w, axis=0) >= 0.0)
     assert np.all(w[-1, 1:] > 0.0)          # everything is reachable within 25 s here
+
+
+def test_hull_controls_of_the_reference_polar():
+    from sailnav.planner.deadline import hull_controls
+    from sailnav.planner.solver import _controls
+
+    full = _controls(PlannerProblem.reference(g=1), None)
+    hull = hull_controls(full)
+    assert np.rad2deg(hull.angle).round().tolist() == [40, 45, 52, 60, 70, 80, 90, 100, 110,
+                                                       120, 130, 140, 150]
+    assert hull.best_vmg() == full.best_vmg()          # close-hauled VMG kept
+    res = solve_deadline(PlannerProblem.reference(g=1).with_changes(r_max=0.6),
+                         DeadlineSettings(horizon=20.0, hull=False))
+    assert res.controls.speed.size == full.speed.size

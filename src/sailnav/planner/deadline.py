@@ -70,14 +70,14 @@ def hull_controls(controls: ControlSet) -> ControlSet:
     steering step maximises ``w`` at ``x + ds v(u)``, to first order a linear function of
     ``v``, whose maximum over the velocity set lies on a vertex of its hull.
     """
-    from scipy.spatial import ConvexHull
+    from scipy.spatial import ConvexHull, QhullError
 
     a, s = controls.angle, controls.speed
     pts = np.concatenate([np.c_[s * np.cos(a), s * np.sin(a)],
                           np.c_[s * np.cos(a), -s * np.sin(a)], [[0.0, 0.0]]])
     try:
         vertices = set(ConvexHull(pts).vertices.tolist())
-    except Exception:  # noqa: BLE001 - a degenerate set (e.g. collinear): keep every control
+    except (QhullError, ValueError):  # a degenerate set (e.g. one control): keep every one
         return controls
     n = a.size
     keep = np.array([k in vertices or k + n in vertices for k in range(n)])

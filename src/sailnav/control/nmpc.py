@@ -202,7 +202,8 @@ class NMPC:
         """The controller's own tack decision (aware, ``tacking.mode = "beat"``)."""
         if self.settings.aware and c.tacking.mode == "beat":
             span = self.settings.dt * (self.settings.horizon + 1) + c.sign_lookahead
-            self.pilot = TackPilot(c.tacking, self.settings.dt, span)
+            self.pilot = TackPilot(c.tacking, self.settings.dt, span,
+                                   horizon_span=self.settings.dt * self.settings.horizon)
         self.dt = self.settings.dt
         n = self.settings.horizon
         self._phi1 = stage_dynamics(self.prediction_model, self.dt, self.settings.rk4_steps)

@@ -75,19 +75,27 @@ class TackSettings(Strict):
     Parameters
     ----------
     mode
-        ``"beat"``: when the reference's course heads into the wind, beat towards it (the
-        controller decides its tacks); ``"reference"``: follow the reference's tacks only
-        (the paper's controller, which refuses a tack the reference did not plan).
+        ``"beat"``: when the reference's heading points into the wind, beat towards its
+        goal (the controller decides its tacks); ``"reference"``: follow the reference's
+        tacks only (the paper's controller, which refuses a tack the reference did not
+        plan).
     beat_angle_deg
         Close-hauled true wind angle of the beat (deg): the model's best upwind VMG angle,
         55 deg at 2.5-6 m/s (``sailnav polar``).
-    margin_deg
-        Hysteresis (deg) of the switch between following and beating: the reference's
-        course counts as heading into the wind within ``beat_angle - margin`` of it and
-        as sailable again beyond ``beat_angle + margin``.
+    enter_deg, exit_deg, dwell
+        The reference points into the wind when its present heading (outside planned
+        switches) has been within ``enter_deg`` of the measured wind's direction for
+        ``dwell`` seconds; it is sailable again at ``exit_deg`` or more. Defaults: the
+        model's polar speed is 0 below 40 deg and 1.23 m/s at 45 deg (2.65 m/s at 55), so
+        no plan heads closer than 45 deg; 42.5 deg leaves room for the measured wind's
+        noise, and the dwell for its gusts.
+    max_turn_rate_deg, rate_window
+        No beat starts while the measured wind turns faster than ``max_turn_rate_deg``
+        (deg/s; a line fitted to its direction over the last ``rate_window`` seconds): the
+        no-go zone (90 deg wide) then sweeps past the goal in under 30 s, sooner than a beat
+        of two tacks (each about 10 s at 4 m/s) gains it back.
     lookahead
-        Seconds ahead on the reference of the point the beat heads for (its course is the
-        direction to that point).
+        Seconds ahead on the reference of the point a ``"lookahead"`` beat heads for.
     target
         What the beat heads for: ``"goal"``, the goal the reference leads to
         (``ReferenceWindow.goal``, its last point when it has none); ``"lookahead"``, the
@@ -107,7 +115,11 @@ class TackSettings(Strict):
 
     mode: Literal["beat", "reference"] = "beat"
     beat_angle_deg: Annotated[float, Field(gt=20.0, lt=90.0)] = 55.0
-    margin_deg: _upto(30.0) = 5.0
+    enter_deg: Annotated[float, Field(ge=0.0, lt=90.0)] = 42.5
+    exit_deg: Annotated[float, Field(ge=0.0, le=180.0)] = 55.0
+    dwell: _upto(60.0) = 2.0
+    max_turn_rate_deg: _upto(180.0) = 3.0
+    rate_window: _upto(120.0, gt=True) = 10.0
     lookahead: _upto(120.0, gt=True) = 10.0
     target: Literal["goal", "lookahead"] = "goal"
     band: _upto(1000.0, gt=True) = 60.0

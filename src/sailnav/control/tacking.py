@@ -5,9 +5,12 @@ zone, where no input gives surge authority (the controllability analysis: the sa
 vanishes head to wind). Tracking it stalls the boat head to wind; refusing to tack keeps it
 sailing away. :class:`TackPilot` sits between the reference and the NMPC:
 
-- While the reference's course (from its present point to its point ``lookahead`` seconds
-  ahead) is sailable, the reference passes unchanged; its planned tacks are followed.
-- When that course lies within ``beat_angle - margin`` of the measured wind's direction,
+- While the reference's heading over the horizon is sailable, the reference passes
+  unchanged; its planned tacks are followed (no decision near a planned switch).
+- When its present heading has been within ``enter_deg`` of the measured wind's direction
+  for ``dwell`` seconds, and the measured wind turns more slowly than ``max_turn_rate_deg``
+  (a line fitted to its direction over ``rate_window`` seconds: in a wind turning faster the
+  wind itself takes the goal out of the no-go zone sooner than a tack would),
   the pilot beats towards the reference's goal (``ReferenceWindow.goal``; its last point
   when it has none) or its look-ahead point (``target``): a reference from the boat along
   the close-hauled course ``wind_from + q * beat_angle`` of tack ``q``, at the reference's
@@ -17,7 +20,10 @@ sailing away. :class:`TackPilot` sits between the reference and the NMPC:
   at most once per ``min_interval`` seconds (hysteresis). A tack is a heading turn over
   ``turn_time`` seconds flagged as a planned switch, so the NMPC suspends its
   controllability rows over the turn exactly as for a tack of the planner.
-- It returns to the reference when the reference's course is sailable again by ``margin``.
+- It returns to the reference when the reference's heading is ``exit_deg`` or more off the
+  wind again. After the plan's end (its last point held), the test reads the bearing to
+  its goal, and a beat begun there goes on to the goal (the held end is no course to
+  follow).
 
 Every change of mode or tack is an event (``TackPilot.events``, and the step's
 ``info.extra["tack_event"]``).
@@ -61,10 +67,12 @@ class TackPilot:
         Seconds the shaped reference must cover (the horizon plus the sign look-ahead).
     """
 
-    def __init__(self, settings: object, dt: float, span: float):
+    def __init__(self, settings: object, dt: float, span: float,
+                 horizon_span: float | None = None):
         self.settings = settings
         self.dt = float(dt)
         self.span = float(span)
+        self.horizon_span = float(span if horizon_span is None else horizon_span)
         self.polar: object | None = None
         """Speed polar (``speed_at(twa_deg, tws)``) of the beat's speeds; without one the
         beat keeps the reference's speed."""
@@ -78,21 +86,59 @@ class TackPilot:
         self.side = 0
         self._t_decision = -np.inf
         self._turn: tuple[float, float, float] | None = None  # (t0, heading0, heading1)
+        self._t_into: float | None = None  # since when the reference heads into the wind
+        self._times: list[float] = []  # the measured wind's recent directions
+        self._dirs: list[float] = []
         self.events: list[TackEvent] = []
         self.last_event: TackEvent | None = None
 
     # ---------------------------------------------------------------- geometry
-    def _course(self, reference: ReferenceWindow, t: float) -> tuple[float, np.ndarray]:
-        """The reference's course over the look-ahead and its look-ahead point."""
+    def _off_wind(self, reference: ReferenceWindow, t: float, wind_from: float,
+                  position: np.ndarray | None = None) -> float:
+        """How far (rad) the reference's present heading lies off the measured wind.
+
+        ``pi`` (sailable) when a planned switch is within ``turn_time`` (a planned tack
+        passes through the wind; it is the plan's own, and followed). The present heading
+        only: further along the horizon the plan's headings are for the wind expected then.
+        After the plan's end, the bearing from ``position`` to its goal.
+        """
+        if reference.switching_near([t], self.settings.turn_time)[0]:
+            return np.pi
+        psi = float(reference.sample([t])[0, 2])
+        if t >= reference.t[-1] and position is not None:
+            # The plan has ended (its last heading is held, stale): the course it asks for
+            # is the one to its goal.
+            d = self._target(reference, t) - position
+            if np.hypot(*d) > 1e-6:
+                psi = float(np.arctan2(d[1], d[0]))
+        return abs(_wrap(psi - wind_from))
+
+    def _turn_rate(self, t: float, direction: float) -> float:
+        """The measured wind's turning rate (rad/s): a line fitted over ``rate_window`` s."""
+        w = self.settings.rate_window
+        if self._dirs and direction - self._dirs[-1] > np.pi:
+            direction -= 2 * np.pi * np.round((direction - self._dirs[-1]) / (2 * np.pi))
+        elif self._dirs and self._dirs[-1] - direction > np.pi:
+            direction += 2 * np.pi * np.round((self._dirs[-1] - direction) / (2 * np.pi))
+        self._times.append(t)
+        self._dirs.append(direction)
+        while self._times and self._times[0] < t - w - 1e-9:
+            self._times.pop(0)
+            self._dirs.pop(0)
+        if len(self._times) < 3:
+            return 0.0
+        ts = np.asarray(self._times) - t
+        return float(np.polyfit(ts, np.asarray(self._dirs), 1)[0])
+
+    def _target(self, reference: ReferenceWindow, t: float) -> np.ndarray:
+        """What the beat heads for: the reference's goal, or its look-ahead point."""
         s = self.settings
-        a, b = reference.sample([t, t + s.lookahead])
-        d = b[:2] - a[:2]
-        course = float(np.arctan2(d[1], d[0])) if np.hypot(*d) > 1e-3 else float(a[2])
+        b = reference.sample([t + s.lookahead])[0]
         if s.target == "goal":
             goal = getattr(reference, "goal", None)
-            return course, (np.asarray(goal, dtype=float) if goal is not None
-                            else reference.values[-1, :2])
-        return course, b[:2]
+            return (np.asarray(goal, dtype=float) if goal is not None
+                    else reference.values[-1, :2])
+        return b[:2]
 
     def _event(self, t: float, kind: str, detail: str) -> None:
         ev = TackEvent(t=float(t), kind=kind, side=int(self.side), detail=detail)
@@ -119,25 +165,29 @@ class TackPilot:
         self.last_event = None
         s = self.settings
         beat = np.deg2rad(s.beat_angle_deg)
-        margin = np.deg2rad(s.margin_deg)
         wind_from = float(wind[1]) + np.pi
-        course, target = self._course(reference, t)
-        off = abs(_wrap(course - wind_from))
+        off = self._off_wind(reference, t, wind_from, np.asarray(x[:2], dtype=float))
+        rate = self._turn_rate(t, float(wind[1]))
         if not self.active:
-            if off >= beat - margin:
+            if off >= np.deg2rad(s.enter_deg) or abs(rate) > np.deg2rad(s.max_turn_rate_deg):
+                self._t_into = None
+                return reference
+            if self._t_into is None:
+                self._t_into = t
+            if t - self._t_into < s.dwell - 1e-9:
                 return reference
             self.active = True
             self.side = 1 if _wrap(float(x[3]) - wind_from) >= 0 else -1
             self._t_decision = t
             self._turn = None
-            self._event(t, "beat", f"reference course {np.rad2deg(off):.0f} deg off the wind")
-        elif off >= beat + margin and self._turn is None:
+            self._event(t, "beat", f"reference heading {np.rad2deg(off):.0f} deg off the wind")
+        elif off >= np.deg2rad(s.exit_deg) and self._turn is None and t < reference.t[-1]:
             self.active = False
-            self._event(t, "follow", "reference course sailable again")
+            self._event(t, "follow", "reference heading sailable again")
             return reference
 
         p = np.asarray(x[:2], dtype=float)
-        rel = p - target
+        rel = p - self._target(reference, t)
         axis = np.array([np.cos(wind_from), np.sin(wind_from)])
         lateral = float(axis[0] * rel[1] - axis[1] * rel[0])
         # Sailing on tack q moves the boat sideways by q * sin(beat) per metre: the boat

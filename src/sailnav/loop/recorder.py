@@ -55,6 +55,8 @@ class Recorder:
         self.leg = np.zeros(n_steps, dtype=int)
         self.pred_margin_min = np.full((n_steps, len(MARGIN_NAMES)), np.nan)
         self.predicted = np.full((n_steps, horizon + 1, 2), np.nan)
+        self.decisions: list[dict[str, Any]] = []
+        """The controller's own decisions (the tack pilot's events), as run events."""
 
     def add(self, t: float, x: np.ndarray, u: np.ndarray, wind: np.ndarray,
             wind_meas: np.ndarray, ref: np.ndarray, info: StepInfo,
@@ -85,6 +87,10 @@ class Recorder:
             p_xy = np.asarray(info.predicted)[: self.predicted.shape[1], :2]
             self.predicted[k, : len(p_xy)] = p_xy
         self.pred_margin_min[k] = _margin_minima(info.margins, self.families)
+        ev = info.extra.get("tack_event")
+        if ev is not None:
+            self.decisions.append({"t": float(ev.t), "kind": f"decision_{ev.kind}",
+                                   "detail": ev.detail, "side": int(ev.side)})
         self.n = k + 1
 
     def records(self) -> dict[str, Any]:
@@ -93,4 +99,4 @@ class Recorder:
         return {k: getattr(self, k)[:n] for k in (
             "t", "x", "x_est", "u", "wind", "wind_meas", "ref", "solve_time", "iterations",
             "success", "fallback", "max_slack", "cost", "step_time", "leg", "pred_margin_min",
-            "predicted")}
+            "predicted")} | {"decisions": list(self.decisions)}

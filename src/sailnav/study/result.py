@@ -265,6 +265,8 @@ class RunResult:
         fb = np.asarray(records["fallback"], dtype=bool)
         events = _events(t, aw, np.append(fb, False), arrivals, goals, status, message,
                          t_final)
+        if records.get("decisions"):
+            events = sorted(events + list(records["decisions"]), key=lambda e: e["t"])
         res = cls(data=ds, metrics={}, events=events, scenario=resolved, seed=seed,
                   status=status, message=message, nominal=nom, plant=dict(plant or {}))
         res.metrics = res.compute_metrics(wall_time=wall_time, controller=controller_name)
@@ -323,6 +325,7 @@ class RunResult:
             "legs_completed": int(sum(np.isfinite(g["arrival_time"]) for g in self.legs)),
             "n_tacks": sum(e["kind"] == "tack" for e in self.events),
             "n_gybes": sum(e["kind"] == "gybe" for e in self.events),
+            "n_decisions": sum(e["kind"].startswith("decision_") for e in self.events),
             "time_low_controllability": float(np.sum(dt[low])),
             "fallbacks": int(np.nansum(ds.fallback.values)),
             "fallback_share": float(np.nansum(ds.fallback.values)) / max(len(dt), 1),

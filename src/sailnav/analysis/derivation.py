@@ -293,6 +293,8 @@ def _surge_step(out: Derivation, model: YachtModel, fit: CubicFit,
     d_r, _ = sx_to_sympy(sym.expr["rudder_drag"], [sym.x, sym.u, sym.w], [xs, us, ws])
     margins = Margins(model.smooth_variant, settings, fit)
     table = margins.with_settings(resistance="table")
+    available = margins.with_settings(resistance="table", surge_form="available")
+    f_available = available.function("surge")
     examples = []
     for name, psi_deg, sheet_deg in (("beam reach", 90.0, 45.0), ("close reach", 60.0, 25.0),
                                      ("close-hauled", 45.0, 20.0),
@@ -311,7 +313,12 @@ def _surge_step(out: Derivation, model: YachtModel, fit: CubicFit,
                          "awa_deg": float(np.rad2deg(awa)), "tau_x": tau, "F_rh_cubic": frh,
                          "k_x": kx, "margins": dict(zip(margins.names, g.tolist(),
                                                         strict=True)),
-                         "surge_table": float(table.all(x, uu, w, [1.0, 1.0])[3])})
+                         "surge_table": float(table.all(x, uu, w, [1.0, 1.0])[3]),
+                         "surge_available": float(f_available(x, uu, w)),
+                         "surge_available_eased": float(
+                             f_available(x, [uu[0], np.pi / 2], w)),
+                         "surge_table_eased": float(
+                             table.all(x, [uu[0], np.pi / 2], w, [1.0, 1.0])[3])})
     out.surge.update(fit=fit, rudder_drag=d_r[0], examples=examples)
 
 

@@ -11,8 +11,17 @@ sway       ``abs`` | ``signed`` | ``squared``        ``|v| - eps_v`` | ``s v - e
 yaw_rate   ``abs`` | ``signed`` | ``squared``        ``|r| - eps_r`` | ``s r - eps_r`` |
                                                      ``r^2 - eps_r^2``
 roll       ``default``                               ``u (cos(phi) + 1) - p``
-surge      ``default``                               ``tau_x - F_rh`` (cubic fit or table)
+surge      ``default`` | ``available``               ``tau_x - F_rh`` (cubic fit or table) |
+                                                     ``max_k tau_x(sheet_k) - F_rh``
 ========== ========================================= =========================================
+
+The surge family's ``default`` form is the paper's: the thrust of the applied input exceeds
+the resistance, which also forbids easing the sheet to slow down. ``available`` asks only
+that the thrust at the best sheet exceeds the resistance: the boat keeps the ability to
+accelerate (``k_x > 0`` is reachable by the input), whatever sheet it applies now. The best
+sheet is a smooth maximum over ``n_sheets`` sheet settings and the applied one (pairwise ``(a + b)/2 + sqrt(((a - b)/2)^2 + delta^2)``, ``delta = 1`` N);
+the settings are chosen by the sail's angle of attack (``attack_range_deg``), where the
+thrust maximum lies.
 
 ``s`` is a sign parameter (``+1`` or ``-1``) that locks the side of the sway and yaw-rate
 constraints (convex in ``v`` and ``r``); ``abs`` and ``squared`` allow either side (the
@@ -58,7 +67,7 @@ FORMS: dict[str, tuple[str, ...]] = {
     "sway": ("abs", "signed", "squared"),
     "yaw_rate": ("abs", "signed", "squared"),
     "roll": ("default",),
-    "surge": ("default",),
+    "surge": ("default", "available"),
 }
 
 
@@ -88,6 +97,12 @@ class MarginSettings:
     scales
         Normalisation of each family for ``normalized=True`` (defaults: ``eps_v``,
         ``eps_r``, 1 m/s for roll, ``kappa_scale`` for surge).
+    surge_form
+        ``"default"`` (the applied input's thrust) or ``"available"`` (the best sheet's).
+    n_sheets, attack_range_deg
+        The ``available`` form's maximum runs over the applied sheet and ``n_sheets``
+        sheets that set the sail's angle of attack to values spread over
+        ``attack_range_deg`` (the sheet ``|alpha_aw| - a``, within ``[0, pi/2]``).
     """
 
     eps_v: float = 0.01
@@ -98,8 +113,17 @@ class MarginSettings:
     speed_range: tuple[float, float] = DEFAULT_SPEED_RANGE
     kappa_scale: float = DEFAULT_KAPPA_SCALE
     scales: dict[str, float] = field(default_factory=dict)
+    surge_form: Literal["default", "available"] = "default"
+    n_sheets: int = 30
+    attack_range_deg: tuple[float, float] = (2.0, 90.0)
 
     def __post_init__(self) -> None:
+        if self.surge_form not in FORMS["surge"]:
+            raise ValueError(f"MarginSettings.surge_form must be one of {FORMS['surge']}, got "
+                             f"{self.surge_form!r}")
+        if not (isinstance(self.n_sheets, int) and 2 <= self.n_sheets <= 50):
+            raise ValueError(f"MarginSettings.n_sheets must be an integer in [2, 50], got "
+                             f"{self.n_sheets!r}")
         for k, hi in (("eps_v", 1.0), ("eps_r", 1.0), ("kappa_scale", 1.0e6)):
             v = getattr(self, k)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= hi):
@@ -130,7 +154,13 @@ class MarginSettings:
     def forms(self) -> dict[str, str]:
         """Form of each family used by :meth:`Margins.all_function`."""
         return {"sway": self.sway_form, "yaw_rate": self.yaw_form, "roll": "default",
-                "surge": "default"}
+                "surge": self.surge_form}
+
+
+def _smooth_clip(v: ca.SX, lo: float, hi: float, eps: float = 1e-3) -> ca.SX:
+    """``min(max(v, lo), hi)`` with both corners rounded over ``eps``."""
+    v = 0.5 * (v + lo) + ca.sqrt((0.5 * (v - lo)) ** 2 + eps**2)
+    return 0.5 * (v + hi) - ca.sqrt((0.5 * (v - hi)) ** 2 + eps**2)
 
 
 class Margins:
@@ -213,8 +243,28 @@ class Margins:
         elif family == "roll":
             g = x[4] * (ca.cos(x[2]) + 1) - x[6]
         else:
-            g = surge_force(self.model) - hull_resistance(self.model, s.resistance, self.fit)
+            tau = (surge_force(self.model) if form == "default"
+                   else self.available_thrust())
+            g = tau - hull_resistance(self.model, s.resistance, self.fit)
         return g / s.scale(family) if normalized else g
+
+    def available_thrust(self) -> ca.SX:
+        """``tau_x`` at the best sheet: a smooth maximum over ``n_sheets`` sheets and the
+        applied one (an expression of ``model.x``, ``model.u``, ``model.w``; N)."""
+        m = self.model
+        tau = surge_force(m)
+        best = tau
+        # The sail's angle of attack is the apparent wind angle less the sheet (the luffing
+        # law), so the candidates are angles of attack: the sheet |aw| - a_k, within
+        # [0, pi/2] (smoothly).
+        aw = ca.sqrt(m.expr["aw_angle"] ** 2 + 1e-6)
+        for a_k in np.deg2rad(np.linspace(*self.settings.attack_range_deg,
+                                          self.settings.n_sheets)):
+            sheet = _smooth_clip(aw - float(a_k), 0.0, np.pi / 2)
+            u_k = ca.vertcat(m.u[0], sheet, *([m.u[2]] if m.nu > 2 else []))
+            tau_k = ca.substitute(tau, m.u, u_k)
+            best = 0.5 * (best + tau_k) + ca.sqrt((0.5 * (best - tau_k)) ** 2 + 1.0)
+        return best
 
     @property
     def sign_symbol(self) -> ca.SX:

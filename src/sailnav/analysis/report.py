@@ -280,6 +280,29 @@ def build_report(d: Derivation) -> Document:
              "drag) take: tens of newtons, comparable to the cubic's residual. Steady "
              "straight sailing has $r = 0$ and so violates "
              "$\\lvert r \\rvert \\ge \\varepsilon_r$.")
+    doc.text("Surge authority is lost where $k_x = 0$, i.e. where $\\tau_x \\le F_{rh}$ at "
+             "the applied input. Asking $\\tau_x(u) - F_{rh} \\ge 0$ at every stage is "
+             "stronger than keeping authority: it also forbids easing the sheet to slow "
+             "down. The input can restore $k_x > 0$ as long as some sheet gives "
+             "$\\tau_x > F_{rh}$, so the weaker form asks for the thrust available at the "
+             "best sheet: $g_{\\mathrm{avail}} = \\max_{\\bar\\delta_s} "
+             "\\tau_x(x, \\delta_r, \\bar\\delta_s, w) - F_{rh}(x) \\ge 0$. By the "
+             "luffing law $\\delta_s = \\mathrm{sat}(\\alpha_{aw}, \\pm\\bar\\delta_s)$ "
+             "the sheet sets the sail's angle of attack $\\alpha_{aw} - \\bar\\delta_s$, "
+             "so the maximum is taken over the applied sheet and sheets "
+             "$\\lvert\\alpha_{aw}\\rvert - a_k$ at angles of attack $a_k$ spread over "
+             f"{st.attack_range_deg[0]:g}-{st.attack_range_deg[1]:g} deg "
+             f"({st.n_sheets} of them), with a smooth pairwise maximum. At the same steady "
+             "states (table resistance; `surge_form = \"available\"` of the NMPC's "
+             "constraints), at the trimmed sheet and with the sheet eased fully "
+             "($\\bar\\delta_s = \\pi/2$, which spills the wind):")
+    doc.table(["case", "g_surge (table)", "available", "available, sheet eased",
+               "applied, sheet eased"],
+              [[ex["case"], f"{ex['surge_table']:.1f}", f"{ex['surge_available']:.1f}",
+                f"{ex['surge_available_eased']:.1f}", f"{ex['surge_table_eased']:.1f}"]
+               for ex in sg["examples"] if "surge_available" in ex])
+    doc.text("The available form does not depend on the applied sheet where the applied "
+             "sheet is not the best: easing the sheet to slow down keeps the margin.")
 
     # ------------------------------------------------------------ margins
     doc.heading("8. Numeric margins (eq 20)")
@@ -289,7 +312,8 @@ def build_report(d: Derivation) -> Document:
         ["yaw_rate", "$\\lvert r \\rvert - \\varepsilon_r$, or $s r - \\varepsilon_r$, or "
                      "$r^2 - \\varepsilon_r^2$"],
         ["roll", "$u(\\cos\\phi + 1) - p$"],
-        ["surge", f"$\\tau_x - F_{{rh}}$ ({st.resistance})"],
+        ["surge", f"$\\tau_x - F_{{rh}}$ ({st.resistance}), or "
+                  "$\\max_{\\bar\\delta_s} \\tau_x - F_{rh}$ (available)"],
     ])
     doc.text("CasADi functions of $(x, u, w)$ built on the model (default its smooth "
              "variant), see `sailnav.analysis.margins.Margins`; families: "

@@ -16,6 +16,7 @@ from sailnav.model.yacht import YachtModel
 __all__ = ["controllability_margins", "enabled_families", "margin_settings"]
 
 _FORM = {"sign_locked": "signed", "squared": "squared", "abs": "abs"}
+_SURGE = {"applied": "default", "available": "available"}
 
 
 def enabled_families(c: ConstraintSettings) -> tuple[str, ...]:
@@ -27,7 +28,8 @@ def margin_settings(c: ConstraintSettings) -> MarginSettings:
     """The analysis' margin parameters for constraint settings ``c``."""
     form = _FORM[c.form]
     return MarginSettings(eps_v=c.eps_v, eps_r=c.eps_r, sway_form=form, yaw_form=form,
-                          resistance=c.resistance, scales=dict(c.scales))
+                          resistance=c.resistance, scales=dict(c.scales),
+                          surge_form=_SURGE[c.surge_form])
 
 
 def controllability_margins(model: YachtModel, c: ConstraintSettings) -> ca.Function:

@@ -180,6 +180,11 @@ class ConstraintSettings(Strict):
     resistance
         ``F_rh`` of the surge family: ``"table"`` (the model's hull-resistance table, the
         force the dynamics use) or ``"cubic"`` (the paper's least-squares cubic of it).
+    surge_form
+        The surge family: ``"applied"`` (the paper's: the applied input's thrust exceeds the
+        resistance, which forbids easing the sheet to slow down) or ``"available"`` (the
+        thrust at the best sheet exceeds it: the boat can still accelerate, whatever it
+        applies now; :meth:`sailnav.analysis.margins.Margins.available_thrust`).
     scales
         Normalisation overrides per family (defaults: ``eps_v``, ``eps_r``, 1 m/s for roll,
         100 N for surge); each margin row is divided by its scale.
@@ -204,6 +209,7 @@ class ConstraintSettings(Strict):
     slack_l1: _upto(1e8) = 100.0
     slack_l2: _upto(1e8) = 10.0
     resistance: Literal["table", "cubic"] = "table"
+    surge_form: Literal["applied", "available"] = "applied"
     scales: dict[Family, _upto(1e6, gt=True)] = Field(default_factory=dict)
     tacking: TackSettings = TackSettings()
 

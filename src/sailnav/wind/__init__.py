@@ -13,6 +13,11 @@ from sailnav.wind.base import (
     wrap_pi,
 )
 from sailnav.wind.direction import ConstantWind, ScriptedShiftWind, SDEDirectionWind
+from sailnav.wind.estimator import (
+    RollingWindEstimator,
+    WindStatistics,
+    estimate_wind_statistics,
+)
 from sailnav.wind.processes import (
     BrownianMotion,
     GridProcess,
@@ -57,6 +62,7 @@ __all__ = [
     "GustySpeed",
     "OrnsteinUhlenbeck",
     "RealisationRangeError",
+    "RollingWindEstimator",
     "SDEDirectionWind",
     "SDEWindSpec",
     "SailNominalSpec",
@@ -67,7 +73,9 @@ __all__ = [
     "Wind",
     "WindSample",
     "WindSpec",
+    "WindStatistics",
     "direction_to_from_deg",
+    "estimate_wind_statistics",
     "from_deg_from_direction_to",
     "nominal_wave_magnitudes",
     "parse_environment_spec",

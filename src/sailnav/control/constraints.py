@@ -29,7 +29,7 @@ def margin_settings(c: ConstraintSettings) -> MarginSettings:
     form = _FORM[c.form]
     return MarginSettings(eps_v=c.eps_v, eps_r=c.eps_r, sway_form=form, yaw_form=form,
                           resistance=c.resistance, scales=dict(c.scales),
-                          surge_form=_SURGE[c.surge_form])
+                          surge_form=_SURGE[c.surge_form], n_sheets=c.surge_sheets)
 
 
 def controllability_margins(model: YachtModel, c: ConstraintSettings) -> ca.Function:

@@ -185,6 +185,10 @@ class ConstraintSettings(Strict):
         resistance, which forbids easing the sheet to slow down) or ``"available"`` (the
         thrust at the best sheet exceeds it: the boat can still accelerate, whatever it
         applies now; :meth:`sailnav.analysis.margins.Margins.available_thrust`).
+    surge_sheets
+        Sheets of the ``available`` form's maximum in the NMPC (the analysis uses 30, 3
+        deg of angle of attack apart; every sheet is another evaluation of the sail forces
+        in the NLP's derivatives, and 30 took minutes and 2.7 GB to compile).
     scales
         Normalisation overrides per family (defaults: ``eps_v``, ``eps_r``, 1 m/s for roll,
         100 N for surge); each margin row is divided by its scale.
@@ -210,6 +214,7 @@ class ConstraintSettings(Strict):
     slack_l2: _upto(1e8) = 10.0
     resistance: Literal["table", "cubic"] = "table"
     surge_form: Literal["applied", "available"] = "applied"
+    surge_sheets: Annotated[int, Field(ge=2, le=50)] = 8
     scales: dict[Family, _upto(1e6, gt=True)] = Field(default_factory=dict)
     tacking: TackSettings = TackSettings()
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -20,10 +21,11 @@ from sailnav.control.base import ReferenceWindow, StepInfo
 from sailnav.control.compile import compiled_function, compiled_library, compiled_nlpsol
 from sailnav.control.ocp import NU, NZ, OCP, build_ocp, stage_dynamics
 from sailnav.control.settings import NMPCSettings, parse_nmpc_settings
+from sailnav.control.signs import SignSchedule
 from sailnav.control.tacking import TackPilot
 from sailnav.model.yacht import YachtModel
 
-__all__ = ["NMPC", "solver_options"]
+__all__ = ["NMPC", "SolveResult", "solver_options"]
 
 _QP_OPTIONS: dict[str, dict] = {
     # piqp: proximal interior point; sparse backend. Its default tolerances (1e-8, 1e-9)
@@ -57,6 +59,49 @@ def _status_name(status: object) -> str:
     if isinstance(status, int | float) and not isinstance(status, bool):
         return _FATROP_FLAGS.get(int(status), f"return flag {int(status)}")
     return str(status)
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """The outcome of one step's solve (with its cold retry, if one was needed).
+
+    Attributes
+    ----------
+    ok
+        Whether the solution is applied (converged, or stopped early at a point that meets
+        the hard constraints).
+    status
+        The solver's return status, readable.
+    iterations
+        Iterations of every attempt together.
+    violation
+        Largest violation of a hard constraint or a bound (NaN: not finite).
+    retried
+        Whether the warm-started solve failed and a cold start was tried.
+    w, lam_x, lam_g
+        Primal solution and the multipliers of the bounds and the constraints (``None``
+        when no solve ran).
+    cost
+        The objective at ``w``.
+    shortfall
+        Largest shortfall of a soft row (slack not yet raised; reported as slack).
+    """
+
+    ok: bool
+    status: str
+    iterations: int
+    violation: float
+    retried: bool = False
+    w: np.ndarray | None = None
+    lam_x: np.ndarray | None = None
+    lam_g: np.ndarray | None = None
+    cost: float = float("nan")
+    shortfall: float = 0.0
+
+    @classmethod
+    def failed(cls, status: str) -> SolveResult:
+        """A step that stopped before or inside the solver (no solution)."""
+        return cls(ok=False, status=status, iterations=0, violation=float("nan"))
 
 
 def solver_options(settings: NMPCSettings, ocp: OCP, full: bool = False,
@@ -150,10 +195,6 @@ class NMPC:
         self.settings = parse_nmpc_settings(settings)
         self.model = model
         self.prediction_model = prediction_model or model.smooth_variant
-        # Rows (within a stage's margins) of the families that depend on the state only, and
-        # of the sign-locked ones; known when the margins are built from the settings.
-        self._state_rows: list[int] = []
-        self._sign_rows: dict[int, int] = {}
         self.families: tuple[str, ...] = ()
         """The constraint families of the margin rows, in row order (empty: baseline or a
         user-supplied ``margin_fn``)."""
@@ -162,12 +203,7 @@ class NMPC:
 
             c = self.settings.constraints
             margin_fn = controllability_margins(self.prediction_model, c)
-            fams = enabled_families(c)
-            self.families = fams
-            self._state_rows = [i for i, f in enumerate(fams) if f != "surge"]
-            if c.form == "sign_locked":
-                self._sign_rows = {i: ("sway", "yaw_rate").index(f)
-                                   for i, f in enumerate(fams) if f in ("sway", "yaw_rate")}
+            self.families = enabled_families(c)
         self.margin_fn = margin_fn
         self._margin_map = (margin_fn.map(self.settings.horizon + 1)
                             if margin_fn is not None else None)
@@ -197,7 +233,9 @@ class NMPC:
         soft = c.soft if c is not None else True
         self._hard_rows = (np.asarray(self.ocp.equality, dtype=bool) if soft
                            else np.ones(self.ocp.n_g, dtype=bool))
-        self._soft_shortfall = 0.0
+        self.signs = SignSchedule(c, self.settings.horizon, self.settings.dt, self.families,
+                                  self.ocp.n_margins)
+        """The signs of the sign-locked rows and the gates of the margin rows."""
         self.pilot: TackPilot | None = None
         """The controller's own tack decision (aware, ``tacking.mode = "beat"``)."""
         if self.settings.aware and c.tacking.mode == "beat":
@@ -230,12 +268,10 @@ class NMPC:
         self._plan_age = 0
         self._n_consecutive_failed = 0
         self._u_prev = np.array([0.0, 0.5])
-        self._sign_meas = np.ones(2)
-        self._sign_end = np.ones(2)
-        self._schedule: np.ndarray | None = None
         self.n_steps = 0
         self.n_failed = 0
-        if getattr(self, "pilot", None) is not None:
+        self.signs.reset()
+        if self.pilot is not None:
             self.pilot.reset()
 
     def use_polar(self, polar: object, tws: float | None = None) -> None:
@@ -311,88 +347,13 @@ class NMPC:
             w[ocp.u_idx[k]] = z0[8:10]
         return w
 
-    def _signs(self, x: np.ndarray, ref: np.ndarray, wind: np.ndarray,
-               target: np.ndarray | None = None) -> np.ndarray:
-        """Signs ``[s_v, s_r]`` of the sign-locked constraints at stages 0..N, (2, N + 1).
-
-        See :class:`~sailnav.control.settings.ConstraintSettings` (``sign_rule``).
-        """
-        c = self.settings.constraints
-        n = self.settings.horizon
-        if c is None or c.form != "sign_locked":
-            return np.ones((2, n + 1))
-        eps = np.array([c.eps_v, c.eps_r])
-        meas = np.array([x[5], x[7]])
-        if c.sign_rule == "measured":
-            flip = (np.sign(meas) * self._sign_meas < 0) & (np.abs(meas) > eps)
-            self._sign_meas = np.where(flip, -self._sign_meas, self._sign_meas)
-            return np.tile(self._sign_meas[:, None], (1, n + 1))
-        if target is None:
-            target = ref[-1, :2]
-        self._sign_end = self._end_signs(x, ref, wind, target)
-        if self._schedule is None:
-            sched = np.tile(np.where(np.abs(meas) > eps, np.sign(meas),
-                                     self._sign_end)[:, None], (1, n + 1))
-            sched[:, -1] = self._sign_end
-        else:
-            sched = np.column_stack([self._schedule[:, 1:], self._sign_end])
-            if self._pred is not None:
-                # A stage whose previous prediction is clearly on the other side (it paid
-                # slack to get there) adopts that side; not a stage whose row was off.
-                vals = self._pred[1:n + 1][:, [5, 7]].T
-                was_on = self._schedule[:, 1:] == self._schedule[:, :-1]
-                flip = ((np.sign(vals) * sched[:, :-1] < 0) & (np.abs(vals) > eps[:, None])
-                        & was_on)
-                sched[:, :-1] = np.where(flip, -sched[:, :-1], sched[:, :-1])
-        # Stage 0 is the measurement: it keeps the side it is clearly on.
-        flip0 = (np.sign(meas) * sched[:, 0] < 0) & (np.abs(meas) > eps)
-        sched[:, 0] = np.where(flip0, -sched[:, 0], sched[:, 0])
-        self._schedule = sched
-        return sched.copy()
-
     def _end_signs(self, x: np.ndarray, ref: np.ndarray, wind: np.ndarray,
                    target: np.ndarray) -> np.ndarray:
-        """Signs the reference asks for at the last stage (with the dead band).
+        """The signs the reference asks for at the last stage, seen from the present plan.
 
-        Sway: the leeway side of the reference's tack at the last node, or the windward side
-        when the turn towards ``target`` bears away by more than ``sway_turn_deg``. Yaw
-        rate: the turn towards ``target`` (the reference one look-ahead time beyond the
-        horizon) seen from the predicted last state of the previous plan (the current state
-        without a plan).
+        See :meth:`~sailnav.control.signs.SignSchedule.end_signs`.
         """
-        c = self.settings.constraints
-        band = np.deg2rad(c.sign_band_deg)
-        out = self._sign_end.copy()
-        wind_from = wind[-1, 1] - np.pi
-        side = np.sin(ref[-1, 2] - wind_from)
-        if abs(side) > np.sin(band):
-            out[0] = np.sign(side)
-        xe = self._pred[-1] if self._pred is not None else x
-        cphi = np.cos(xe[2])
-        xd = xe[4] * np.cos(xe[3]) - xe[5] * np.sin(xe[3]) * cphi
-        yd = xe[4] * np.sin(xe[3]) + xe[5] * np.cos(xe[3]) * cphi
-        course = np.arctan2(yd, xd) if np.hypot(xd, yd) > 1e-6 else xe[3]
-        bearing = np.arctan2(target[1] - xe[1], target[0] - xe[0])
-        sigma = np.angle(np.exp(1j * (bearing - course)))
-        if abs(sigma) > band:
-            out[1] = np.sign(sigma)
-        # Bearing away (turning away from the wind) sideslips the hull to windward: a
-        # leeward sign would forbid the turn.
-        if c.sway_turn_deg is not None and abs(sigma) > np.deg2rad(c.sway_turn_deg) \
-                and np.sign(sigma) == np.sign(side):
-            out[0] = -np.sign(sigma)
-        return out
-
-    def _lookahead(self, reference: object, t: float, ref: np.ndarray) -> np.ndarray:
-        """Reference position ``sign_lookahead`` seconds after the end of the horizon."""
-        c = self.settings.constraints
-        t_far = t + self.horizon_times[-1] + c.sign_lookahead
-        if hasattr(reference, "sample"):
-            return np.asarray(reference.sample([t_far]), dtype=float).reshape(-1)[:2]
-        if callable(reference):
-            return np.asarray(reference(np.array([t_far])), dtype=float).reshape(-1)[:2]
-        d = ref[-1, 3] * c.sign_lookahead
-        return ref[-1, :2] + d * np.array([np.cos(ref[-1, 2]), np.sin(ref[-1, 2])])
+        return self.signs.end_signs(x, ref, wind, target, self._pred)
 
     def _fallback(self, x: np.ndarray | None = None,
                   ref: np.ndarray | None = None) -> np.ndarray:
@@ -457,14 +418,12 @@ class NMPC:
         u, info
             The input ``[delta_r, delta_s_bar]`` and a :class:`StepInfo`.
         """
-        st, ocp = self.settings, self.ocp
-        n = st.horizon
+        st = self.settings
         self.n_steps += 1
-        self._tacking = False
         t0 = time.perf_counter()
-        sign = np.ones((2, n + 1))
-        wind_h = gate = None
-        x_meas = ref_meas = None
+        sign = np.ones((2, st.horizon + 1))
+        gate, suspended = None, False
+        wind_h = x_meas = ref_meas = None
         try:
             x = np.asarray(x, dtype=float).ravel()
             x_meas = x
@@ -478,85 +437,71 @@ class NMPC:
             if not (np.all(np.isfinite(ref)) and np.all(np.isfinite(wind_h))):
                 raise ValueError("reference or wind is not finite")
             z0 = np.r_[x, self._u_prev]
-            c = st.constraints
-            target = (self._lookahead(reference, t, ref) if c is not None
-                      and c.form == "sign_locked" and c.sign_rule == "receding" else None)
-            sign = self._signs(x, ref, wind_h, target)
-            p = np.r_[z0, ref.ravel(), wind_h.ravel(), sign.T.ravel()]
-            gate = self._gates(sign)
-            if c is not None and c.during_tack == "suspend" and \
-                    hasattr(reference, "switching_near"):
-                tacking = reference.switching_near(t + self.horizon_times, c.tack_pad)
-                gate[:, tacking] = 0.0
-                self._tacking = bool(tacking.any())
-            p = np.r_[p, gate.T.ravel()]
-            ok, status, iters, viol, w, sol, retried = self._solve(z0, wind_h, p)
+            target = self.signs.lookahead(reference, t, ref)
+            sign = self.signs.signs(x, ref, wind_h, target, self._pred)
+            gate, suspended = self.signs.gates(sign, reference, t)
+            p = np.r_[z0, ref.ravel(), wind_h.ravel(), sign.T.ravel(), gate.T.ravel()]
+            res = self._solve(z0, wind_h, p)
         except Exception as exc:  # a solver must never stop the closed loop
-            ok, status, iters, viol, w, sol, retried = (False, f"exception: {exc}", 0, np.nan,
-                                                        None, None, False)
-        info = StepInfo(status=status, success=ok, iterations=iters)
-        info.extra.update(constraint_violation=float(viol), signs=sign, cold_retry=retried,
-                          tack_suspended=self._tacking, soft_shortfall=self._soft_shortfall)
+            res = SolveResult.failed(f"exception: {exc}")
+        info = StepInfo(status=res.status, success=res.ok, iterations=res.iterations)
+        info.extra.update(constraint_violation=float(res.violation), signs=sign,
+                          cold_retry=res.retried, tack_suspended=suspended,
+                          soft_shortfall=res.shortfall)
         if self.pilot is not None:
             info.extra["tack_event"] = self.pilot.last_event
             info.extra["beating"] = self.pilot.active
-        if ok:
-            self._w = w
-            self._lam_x = np.asarray(sol["lam_x"]).ravel()
-            self._lam_g = np.asarray(sol["lam_g"]).ravel()
-            self._n_consecutive_failed = 0
-            plan_u = np.array([w[i] for i in ocp.u_idx])
-            self._plan_u, self._plan_age = plan_u, 0
-            u = plan_u[0].copy()
-            pred = np.array([w[i][:8] for i in ocp.z_idx])
-            self._pred = pred
-            info.cost = float(sol["f"])
-            info.predicted = pred
-            info.extra["plan_u"] = plan_u
-            info.extra["terminal_slack"] = float(w[ocp.terminal_slack].max(initial=0.0))
-            if ocp.n_margins:
-                u_stage = np.vstack([plan_u, plan_u[-1:]])
-                info.margins = np.asarray(self._margin_map(
-                    pred.T, u_stage.T, np.vstack([wind_h, wind_h[-1:]]).T, sign)).T
-                active = gate.T > 0.5
-                info.extra["margin_active"] = active
-                slacks = np.array([w[s] for s in ocp.margin_slack])
-                info.max_slack = float(max(slacks[active].max(initial=0.0), 0.0)
-                                       + self._soft_shortfall)
+        if res.ok:
+            u = self._adopt(res, info, sign, gate, wind_h)
         else:
-            self.n_failed += 1
-            self._n_consecutive_failed += 1
-            info.fallback = True
-            info.status = f"failed ({status})"
-            u = self._fallback(x_meas, ref_meas)
-            # A failed solution is no warm start: the next step starts from the roll-out.
-            self._w = None
-            if self._pred is not None:  # the sign schedule stays aligned with time
-                self._pred = np.vstack([self._pred[1:], self._pred[-1:]])
+            u = self._fail(res, info, x_meas, ref_meas)
         u = np.clip(u, [-st.delta_r_max, st.delta_s_bar_min],
                     [st.delta_r_max, st.delta_s_bar_max])
         self._u_prev = u
         info.solve_time = time.perf_counter() - t0
         return u, info
 
-    def _gates(self, sign: np.ndarray) -> np.ndarray:
-        """Which margin rows are on at each stage, (n_margins, N + 1) of 0/1.
+    def _adopt(self, res: SolveResult, info: StepInfo, sign: np.ndarray, gate: np.ndarray,
+               wind_h: np.ndarray) -> np.ndarray:
+        """Keep an applied solution as the plan and warm start; report it; its first input."""
+        ocp = self.ocp
+        w = res.w
+        self._w, self._lam_x, self._lam_g = w, res.lam_x, res.lam_g
+        self._n_consecutive_failed = 0
+        plan_u = np.array([w[i] for i in ocp.u_idx])
+        self._plan_u, self._plan_age = plan_u, 0
+        pred = np.array([w[i][:8] for i in ocp.z_idx])
+        self._pred = pred
+        info.cost = res.cost
+        info.predicted = pred
+        info.extra["plan_u"] = plan_u
+        info.extra["terminal_slack"] = float(w[ocp.terminal_slack].max(initial=0.0))
+        if ocp.n_margins:
+            u_stage = np.vstack([plan_u, plan_u[-1:]])
+            info.margins = np.asarray(self._margin_map(
+                pred.T, u_stage.T, np.vstack([wind_h, wind_h[-1:]]).T, sign)).T
+            active = gate.T > 0.5
+            info.extra["margin_active"] = active
+            slacks = np.array([w[s] for s in ocp.margin_slack])
+            info.max_slack = float(max(slacks[active].max(initial=0.0), 0.0)
+                                   + res.shortfall)
+        return plan_u[0].copy()
 
-        At stage 0 the state is the measurement, so the families that depend on the state
-        only are not constraints there (the surge family depends on the first input and
-        stays). Where the sign schedule changes (a planned reversal of ``v`` or ``r``), the
-        row of the first stage with the new sign is off: the reversal gets two intervals.
-        """
-        n = self.settings.horizon
-        gate = np.ones((self.ocp.n_margins, n + 1))
-        if not self.ocp.n_margins:
-            return gate
-        gate[self._state_rows, 0] = 0.0
-        for i, j in self._sign_rows.items():
-            gate[i, np.nonzero(sign[j, 1:] != sign[j, :-1])[0] + 1] = 0.0
-        return gate
+    def _fail(self, res: SolveResult, info: StepInfo, x: np.ndarray | None,
+              ref: np.ndarray | None) -> np.ndarray:
+        """Count a failed solve, drop the warm start; the fallback input."""
+        self.n_failed += 1
+        self._n_consecutive_failed += 1
+        info.fallback = True
+        info.status = f"failed ({res.status})"
+        u = self._fallback(x, ref)
+        # A failed solution is no warm start: the next step starts from the roll-out.
+        self._w = None
+        if self._pred is not None:  # the sign schedule stays aligned with time
+            self._pred = np.vstack([self._pred[1:], self._pred[-1:]])
+        return u
 
-    def _solve(self, z0: np.ndarray, wind_h: np.ndarray, p: np.ndarray) -> tuple:
+    def _solve(self, z0: np.ndarray, wind_h: np.ndarray, p: np.ndarray) -> SolveResult:
         """One solve from the warm start; if it fails, one retry from a cold start."""
         ocp = self.ocp
         retried = False
@@ -572,14 +517,18 @@ class NMPC:
             g = np.asarray(sol["g"]).ravel()
             status = _status_name(stats.get("return_status", "unknown"))
             iters += int(stats.get("iter_count", 0))
-            ok, viol = self._acceptable(stats, status, w, g, warm=not cold)
+            ok, viol, shortfall = self._acceptable(stats, status, w, g, warm=not cold)
             if ok or cold:
-                return ok, status, iters, viol, w, sol, retried
+                return SolveResult(ok=ok, status=status, iterations=iters, violation=viol,
+                                   retried=retried, w=w,
+                                   lam_x=np.asarray(sol["lam_x"]).ravel(),
+                                   lam_g=np.asarray(sol["lam_g"]).ravel(),
+                                   cost=float(sol["f"]), shortfall=shortfall)
             self._w = None  # the retry starts from the model's roll-out
             retried = True
 
     def _acceptable(self, stats: dict, status: str, w: np.ndarray, g: np.ndarray,
-                    warm: bool = True) -> tuple[bool, float]:
+                    warm: bool = True) -> tuple[bool, float, float]:
         """Converged, or stopped early at a point that satisfies the constraints.
 
         An iterate stopped by the iteration cap (or a stalled step, or a real-time
@@ -593,24 +542,25 @@ class NMPC:
 
         Returns
         -------
-        ok, violation
-            Whether to apply the solution, and its largest constraint violation.
+        ok, violation, shortfall
+            Whether to apply the solution, its largest constraint violation, and the largest
+            shortfall of a soft row (both NaN for a non-finite iterate).
         """
         ocp = self.ocp
         if not (np.all(np.isfinite(w)) and np.all(np.isfinite(g))):
-            return False, float("nan")
+            return False, float("nan"), float("nan")
         row_viol = np.maximum(ocp.lbg - g, g - ocp.ubg)
         viol = float(row_viol[self._hard_rows].max(initial=0.0))
         viol = max(viol, float(np.maximum(ocp.lbx - w, w - ocp.ubx).max(initial=0.0)))
         # A soft row's shortfall is slack the iterate has not yet raised: any larger slack
         # satisfies it, so it is reported (as slack) but does not reject the iterate.
-        self._soft_shortfall = float(np.maximum(row_viol[~self._hard_rows], 0.0).max(
-            initial=0.0))
+        shortfall = float(np.maximum(row_viol[~self._hard_rows], 0.0).max(initial=0.0))
         if bool(stats.get("success", False)):
-            return True, viol
+            return True, viol, shortfall
         if self.settings.solver == "rti" and warm:
-            return viol <= self.settings.rti_accept_tol, viol
-        return bool(status in _EARLY_STOP and viol <= self.settings.accept_tol), viol
+            return viol <= self.settings.rti_accept_tol, viol, shortfall
+        return (bool(status in _EARLY_STOP and viol <= self.settings.accept_tol), viol,
+                shortfall)
 
     def _stats(self) -> dict:
         try:

@@ -24,7 +24,7 @@ optional Gauss-Newton Hessian).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -172,6 +172,239 @@ class _Builder:
         return np.arange(start, start + k)
 
 
+# ---------------------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class _Parameters:
+    """The symbolic parameters of a solve and their layout in the vector ``p``."""
+
+    z_init: ca.MX
+    """Measured augmented state, (NZ,)."""
+    ref: ca.MX
+    """Reference ``[x, y, angle, speed]`` at stages 0..N, (4, N + 1)."""
+    wind: ca.MX
+    """Wind ``[V_tw, alpha_tw]`` over each interval, (2, N)."""
+    sign: ca.MX
+    """Signs ``[s_v, s_r]`` of the sign-locked rows at stages 0..N, (2, N + 1)."""
+    gate: ca.MX
+    """1: margin row on, 0: off, at stages 0..N, (n_margins, N + 1)."""
+    p: ca.MX
+    layout: dict[str, slice]
+
+
+def _parameters(n: int, n_m: int) -> _Parameters:
+    """``p = [z_init, vec(ref), vec(wind), vec(sign), vec(gate)]`` (column-major)."""
+    z_init = ca.MX.sym("z_init", NZ)
+    ref = ca.MX.sym("ref", 4, n + 1)
+    wind = ca.MX.sym("wind", 2, n)
+    sign = ca.MX.sym("sign", 2, n + 1)
+    gate = ca.MX.sym("gate", n_m, n + 1)
+    p = ca.vertcat(z_init, ca.vec(ref), ca.vec(wind), ca.vec(sign), ca.vec(gate))
+    o_ref = NZ
+    o_wind = o_ref + 4 * (n + 1)
+    o_sign = o_wind + 2 * n
+    o_gate = o_sign + 2 * (n + 1)
+    layout = {"z_init": slice(0, NZ), "ref": slice(o_ref, o_wind),
+              "wind": slice(o_wind, o_sign), "sign": slice(o_sign, o_gate),
+              "gate": slice(o_gate, o_gate + n_m * (n + 1))}
+    return _Parameters(z_init, ref, wind, sign, gate, p, layout)
+
+
+# -------------------------------------------------------------------------------- bounds
+@dataclass(frozen=True)
+class _Bounds:
+    """Simple bounds of a stage's variables."""
+
+    z_lo: np.ndarray
+    z_hi: np.ndarray
+    u_lo: np.ndarray
+    u_hi: np.ndarray
+    s_hi: float
+
+
+def _bounds(st: NMPCSettings) -> _Bounds:
+    """The input box (rudder, sheet), the heel limit of 80 deg, the slacks' sign.
+
+    The previous-input part of the augmented state lies in the input box; slacks are
+    ``>= 0``, and fixed at 0 when the constraints are hard.
+    """
+    inf = np.inf
+    u_lo = np.array([-st.delta_r_max, st.delta_s_bar_min])
+    u_hi = np.array([st.delta_r_max, st.delta_s_bar_max])
+    z_lo = np.r_[-inf, -inf, -np.deg2rad(80), -inf, -inf, -inf, -inf, -inf, u_lo]
+    z_hi = np.r_[inf, inf, np.deg2rad(80), inf, inf, inf, inf, inf, u_hi]
+    c = st.constraints
+    soft = c.soft if c is not None else True
+    return _Bounds(z_lo, z_hi, u_lo, u_hi, inf if soft else 0.0)
+
+
+# ----------------------------------------------------------------------------- variables
+@dataclass
+class _Stages:
+    """The decision variables stage by stage and their indices in ``w``."""
+
+    z: list[ca.MX] = field(default_factory=list)
+    u: list[ca.MX] = field(default_factory=list)
+    s: list[ca.MX] = field(default_factory=list)
+    z_idx: list[np.ndarray] = field(default_factory=list)
+    u_idx: list[np.ndarray] = field(default_factory=list)
+    s_idx: list[np.ndarray] = field(default_factory=list)
+
+
+def _variables(b: _Builder, n: int, n_m: int, bounds: _Bounds) -> _Stages:
+    """``w = [z_0, u_0, s_0, ..., z_{N-1}, u_{N-1}, s_{N-1}, z_N]`` with their bounds.
+
+    ``s_k`` holds the slacks of the margins at stage ``k``; ``s_{N-1}`` also those of the
+    margins at stage N and of the terminal box (the rows written on ``Phi(z_{N-1}, u_{N-1})``).
+    """
+    v = _Stages()
+    for k in range(n + 1):
+        z = ca.MX.sym(f"z_{k}", NZ)
+        v.z_idx.append(b.var(z, bounds.z_lo, bounds.z_hi))
+        v.z.append(z)
+        if k == n:
+            break
+        u = ca.MX.sym(f"u_{k}", NU)
+        v.u_idx.append(b.var(u, bounds.u_lo, bounds.u_hi))
+        v.u.append(u)
+        n_s = n_m + ((n_m + N_TERM) if k == n - 1 else 0)
+        s = ca.MX.sym(f"s_{k}", n_s)
+        v.s_idx.append(b.var(s, 0.0, bounds.s_hi))
+        v.s.append(s)
+    return v
+
+
+# ---------------------------------------------------------------------------------- cost
+def _tracking(st: NMPCSettings, z: ca.MX, ref_k: ca.MX) -> ca.MX:
+    """``sum_i q_i e_i^2`` of the errors in position, angle and surge speed."""
+    wt = st.weights
+    if st.angle_term == "heading":
+        angle = z[3]
+    else:  # course over ground: heading plus the leeway angle
+        angle = z[3] + ca.atan(z[5] * ca.cos(z[2]) / ca.sqrt(z[4] ** 2 + st.leeway_speed**2))
+    e = ca.vertcat(z[0] - ref_k[0], z[1] - ref_k[1], angle - ref_k[2], z[4] - ref_k[3])
+    return ca.sum1(ca.DM([wt.x, wt.y, wt.psi, wt.speed]) * e**2)
+
+
+def _effort(st: NMPCSettings, u: ca.MX) -> ca.MX:
+    """The input penalty ``w_r delta_r^2 + w_s delta_s^2``."""
+    wt = st.weights
+    return wt.delta_r * u[0] ** 2 + wt.delta_s_bar * u[1] ** 2
+
+
+def _rate(st: NMPCSettings, z: ca.MX, u: ca.MX) -> ca.MX:
+    """The input-rate penalty against the previous input held in the augmented state."""
+    wt = st.weights
+    return wt.rate_delta_r * (u[0] - z[8]) ** 2 + wt.rate_delta_s_bar * (u[1] - z[9]) ** 2
+
+
+def _slack(st: NMPCSettings, s: ca.MX) -> ca.MX:
+    """The exact (L1) plus small L2 penalty of the slacks."""
+    c = st.constraints
+    l1, l2 = (c.slack_l1, c.slack_l2) if c is not None else (100.0, 10.0)
+    return l1 * ca.sum1(s) + l2 * ca.sumsqr(s)
+
+
+def _cost(st: NMPCSettings, v: _Stages, par: _Parameters) -> ca.MX:
+    """``J = sum_{k=1}^{N} c_k track_k + sum_{k=0}^{N-1} (slack_k + effort_k + rate_k)``.
+
+    ``c_N = weights.terminal``, 1 otherwise; summed stage by stage.
+    """
+    n = st.horizon
+    cost = 0
+    for k in range(n + 1):
+        if k >= 1:
+            cost += (st.weights.terminal if k == n else 1.0) * _tracking(st, v.z[k],
+                                                                         par.ref[:, k])
+        if k == n:
+            break
+        if v.s[k].numel():
+            cost += _slack(st, v.s[k])
+        cost += _effort(st, v.u[k])
+        cost += _rate(st, v.z[k], v.u[k])
+    return cost
+
+
+# --------------------------------------------------------------------------- constraints
+def _margins(margin_fn: ca.Function, par: _Parameters, x: ca.MX, u: ca.MX, k: int,
+             n: int) -> ca.MX:
+    """The margin rows at stage ``k``; a row whose gate is 0 reads 1 (satisfied, flat)."""
+    g_k = margin_fn(x, u, par.wind[:, min(k, n - 1)], par.sign[:, k])
+    return par.gate[:, k] * g_k + (1 - par.gate[:, k])
+
+
+def _terminal_box(z_end: ca.MX, ref_end: ca.MX, r_f: float) -> ca.MX:
+    """``r_f -+ (p - p_ref) >= 0`` per axis: the final position within the square."""
+    ex, ey = z_end[0] - ref_end[0], z_end[1] - ref_end[1]
+    return ca.vertcat(r_f - ex, r_f + ex, r_f - ey, r_f + ey)
+
+
+def _constraints(b: _Builder, step: ca.Function, st: NMPCSettings, v: _Stages,
+                 par: _Parameters, margin_fn: ca.Function | None) -> dict:
+    """The rows in solver order, with the shooting map ``step``; returns the bookkeeping.
+
+    Per stage ``k``: the shooting gap ``z_{k+1} - step(z_k, u_k) = 0``; at ``k = 0`` the
+    initial state ``z_0 = z_init``; then the inequalities ``[margins_k, margins_N,
+    terminal] + s_k >= 0`` (the last two at ``k = N - 1`` only, on the shooting map's
+    output, the same expression node as the gap).
+    """
+    n = st.horizon
+    n_m = 0 if margin_fn is None else int(margin_fn.size1_out(0))
+    out: dict = {"dyn": [], "path": [], "margin_rows": [], "margin_slack": [],
+                 "terminal_rows": np.arange(0), "terminal_slack": np.arange(0)}
+    for k in range(n):
+        z, u, s = v.z[k], v.u[k], v.s[k]
+        z_next = step(z, u, par.wind[:, k])
+        out["dyn"].append(b.con(v.z[k + 1] - z_next, 0.0, 0.0, True))
+        rows = b.con(z - par.z_init, 0.0, 0.0, True) if k == 0 else np.arange(0)
+        parts = []
+        if n_m:
+            parts.append(_margins(margin_fn, par, z[:8], u, k, n))
+        if k == n - 1:
+            if n_m:
+                parts.append(_margins(margin_fn, par, z_next[:8], u, n, n))
+            parts.append(_terminal_box(z_next, par.ref[:, n], st.terminal_radius))
+        if parts:
+            ineq = b.con(ca.vertcat(*parts) + s, 0.0, np.inf, False)
+            rows = np.r_[rows, ineq]
+            if n_m:
+                out["margin_rows"].append(ineq[:n_m])
+                out["margin_slack"].append(v.s_idx[k][:n_m])
+            if k == n - 1:
+                if n_m:
+                    out["margin_rows"].append(ineq[n_m:2 * n_m])
+                    out["margin_slack"].append(v.s_idx[k][n_m:2 * n_m])
+                out["terminal_rows"] = ineq[-N_TERM:]
+                out["terminal_slack"] = v.s_idx[k][-N_TERM:]
+        out["path"].append(rows)
+    return out
+
+
+# ----------------------------------------------------------------------------- Hessians
+def _hessians(model: YachtModel, st: NMPCSettings, v: _Stages, par: _Parameters,
+              margin_fn: ca.Function | None, w: ca.MX, cost: ca.MX, n_g: int
+              ) -> dict[str, ca.Function]:
+    """The approximate Hessians of the Lagrangian, as ``hess_lag`` Functions.
+
+    ``hess_euler``: the shooting map replaced by one explicit Euler step (same rows, same
+    multipliers), exact in the cost and the margins. ``hess_gn``: the (constant) Hessian of
+    the cost (Gauss-Newton). ``*_triu``: the upper triangles (for IPOPT).
+    """
+    p = par.p
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", n_g)
+    args, names = [w, p, lam_f, lam_g], ["x", "p", "lam_f", "lam_g"]
+    b_euler = _Builder()
+    _constraints(b_euler, euler_step(model, st.dt), st, v, par, margin_fn)
+    lag = lam_f * cost + ca.dot(lam_g, ca.vertcat(*b_euler.g))
+    h_euler = ca.hessian(lag, w)[0]
+    h_cost = ca.hessian(cost, w)[0]
+    out = {"hess_euler": h_euler, "hess_euler_triu": ca.triu(h_euler),
+           "hess_gn": lam_f * h_cost, "hess_gn_triu": lam_f * ca.triu(h_cost)}
+    return {name: ca.Function(name, args, [h], names,
+                              ["hess_gamma_x_x"]) for name, h in out.items()}
+
+
+# --------------------------------------------------------------------------------- build
 def build_ocp(model: YachtModel, settings: NMPCSettings,
               margin_fn: ca.Function | None = None) -> OCP:
     """Build the NLP for ``model`` (the smooth variant is expected) and ``settings``.
@@ -195,149 +428,24 @@ def build_ocp(model: YachtModel, settings: NMPCSettings,
     """
     st = settings
     n = st.horizon
-    wt = st.weights
-    phi = stage_dynamics(model, st.dt, st.rk4_steps)
     n_m = 0 if margin_fn is None else int(margin_fn.size1_out(0))
-    c = st.constraints
-    soft = c.soft if c is not None else True
-    l1, l2 = (c.slack_l1, c.slack_l2) if c is not None else (100.0, 10.0)
-
-    z_init = ca.MX.sym("z_init", NZ)
-    ref = ca.MX.sym("ref", 4, n + 1)
-    wind = ca.MX.sym("wind", 2, n)
-    sign = ca.MX.sym("sign", 2, n + 1)  # stages 0..N
-    gate = ca.MX.sym("gate", n_m, n + 1)  # 1: margin row on, 0: off (stages 0..N)
-    p = ca.vertcat(z_init, ca.vec(ref), ca.vec(wind), ca.vec(sign), ca.vec(gate))
-    o_ref = NZ
-    o_wind = o_ref + 4 * (n + 1)
-    o_sign = o_wind + 2 * n
-    o_gate = o_sign + 2 * (n + 1)
-    p_layout = {"z_init": slice(0, NZ), "ref": slice(o_ref, o_wind),
-                "wind": slice(o_wind, o_sign), "sign": slice(o_sign, o_gate),
-                "gate": slice(o_gate, o_gate + n_m * (n + 1))}
-
-    def margins(x: ca.MX, u: ca.MX, k: int) -> ca.MX:
-        """The stage's margin rows; a row whose gate is 0 reads 1 (satisfied, flat)."""
-        g_k = margin_fn(x, u, wind[:, min(k, n - 1)], sign[:, k])
-        return gate[:, k] * g_k + (1 - gate[:, k])
-
-    inf = np.inf
-    u_lo = np.array([-st.delta_r_max, st.delta_s_bar_min])
-    u_hi = np.array([st.delta_r_max, st.delta_s_bar_max])
-    z_lo = np.r_[-inf, -inf, -np.deg2rad(80), -inf, -inf, -inf, -inf, -inf, u_lo]
-    z_hi = np.r_[inf, inf, np.deg2rad(80), inf, inf, inf, inf, inf, u_hi]
-    q_diag = ca.DM([wt.x, wt.y, wt.psi, wt.speed])
-    s_hi = inf if soft else 0.0
-
-    def angle(z: ca.MX) -> ca.MX:
-        """The angle compared with the reference's: course over ground or heading."""
-        if st.angle_term == "heading":
-            return z[3]
-        return z[3] + ca.atan(z[5] * ca.cos(z[2]) / ca.sqrt(z[4] ** 2 + st.leeway_speed**2))
-
-    def track(z: ca.MX, k: int) -> ca.MX:
-        e = ca.vertcat(z[0] - ref[0, k], z[1] - ref[1, k], angle(z) - ref[2, k],
-                       z[4] - ref[3, k])
-        return ca.sum1(q_diag * e**2)
-
-    def slack_cost(s: ca.MX) -> ca.MX:
-        return l1 * ca.sum1(s) + l2 * ca.sumsqr(s)
-
+    par = _parameters(n, n_m)
     b = _Builder()
-    zs, us, ss = [], [], []
-    z_idx, u_idx, s_idx = [], [], []
-    cost = 0
-    for k in range(n + 1):
-        z = ca.MX.sym(f"z_{k}", NZ)
-        z_idx.append(b.var(z, z_lo, z_hi))
-        zs.append(z)
-        if k >= 1:
-            cost += (wt.terminal if k == n else 1.0) * track(z, k)
-        if k == n:
-            break
-        u = ca.MX.sym(f"u_{k}", NU)
-        u_idx.append(b.var(u, u_lo, u_hi))
-        us.append(u)
-        n_s = n_m + ((n_m + N_TERM) if k == n - 1 else 0)
-        s = ca.MX.sym(f"s_{k}", n_s)
-        s_idx.append(b.var(s, 0.0, s_hi))
-        ss.append(s)
-        if n_s:
-            cost += slack_cost(s)
-        cost += wt.delta_r * u[0] ** 2 + wt.delta_s_bar * u[1] ** 2
-        cost += wt.rate_delta_r * (u[0] - z[8]) ** 2 + wt.rate_delta_s_bar * (u[1] - z[9]) ** 2
-
-    r_f = st.terminal_radius
-
-    def constraints(b: _Builder, step: ca.Function) -> dict:
-        """Rows in solver order, with the shooting map ``step``; returns the bookkeeping."""
-        out: dict = {"dyn": [], "path": [], "margin_rows": [], "margin_slack": [],
-                     "terminal_rows": np.arange(0), "terminal_slack": np.arange(0)}
-        for k in range(n):
-            z, u, s = zs[k], us[k], ss[k]
-            z_next = step(z, u, wind[:, k])
-            out["dyn"].append(b.con(zs[k + 1] - z_next, 0.0, 0.0, True))
-            rows = b.con(z - z_init, 0.0, 0.0, True) if k == 0 else np.arange(0)
-            # Inequalities of stage k, slack layout [margins_k, margins_N, terminal].
-            parts = []
-            if n_m:
-                parts.append(margins(z[:8], u, k))
-            if k == n - 1:
-                if n_m:
-                    parts.append(margins(z_next[:8], u, n))
-                ex, ey = z_next[0] - ref[0, n], z_next[1] - ref[1, n]
-                parts.append(ca.vertcat(r_f - ex, r_f + ex, r_f - ey, r_f + ey))
-            if parts:
-                ineq = b.con(ca.vertcat(*parts) + s, 0.0, inf, False)
-                rows = np.r_[rows, ineq]
-                ofs = 0
-                if n_m:
-                    out["margin_rows"].append(ineq[:n_m])
-                    out["margin_slack"].append(s_idx[k][:n_m])
-                    ofs = n_m
-                if k == n - 1:
-                    if n_m:
-                        out["margin_rows"].append(ineq[ofs:ofs + n_m])
-                        out["margin_slack"].append(s_idx[k][ofs:ofs + n_m])
-                    out["terminal_rows"] = ineq[-N_TERM:]
-                    out["terminal_slack"] = s_idx[k][-N_TERM:]
-            out["path"].append(rows)
-        return out
-
-    rows = constraints(b, phi)
+    v = _variables(b, n, n_m, _bounds(st))
+    cost = _cost(st, v, par)
+    rows = _constraints(b, stage_dynamics(model, st.dt, st.rk4_steps), st, v, par, margin_fn)
     w = ca.vertcat(*b.w)
     g = ca.vertcat(*b.g)
-    nlp = {"x": w, "p": p, "f": cost, "g": g}
-    lam_f = ca.MX.sym("lam_f")
-    lam_g = ca.MX.sym("lam_g", g.numel())
-    hess_args = ([w, p, lam_f, lam_g], ["x", "p", "lam_f", "lam_g"])
-
-    # Approximate Hessian: the Lagrangian with the shooting map replaced by one explicit
-    # Euler step (same rows, same multipliers), exact in the cost and the margins.
-    b_euler = _Builder()
-    constraints(b_euler, euler_step(model, st.dt))
-    lag = lam_f * cost + ca.dot(lam_g, ca.vertcat(*b_euler.g))
-    h_euler = ca.hessian(lag, w)[0]
-    hess_euler = ca.Function("hess_euler", hess_args[0], [h_euler], hess_args[1],
-                             ["hess_gamma_x_x"])
-    hess_euler_triu = ca.Function("hess_euler_triu", hess_args[0], [ca.triu(h_euler)],
-                                  hess_args[1], ["hess_gamma_x_x"])
-
-    # Gauss-Newton Hessian: the (constant) Hessian of the cost.
-    h_cost = ca.hessian(cost, w)[0]
-    hess_gn = ca.Function("hess_gn", [w, p, lam_f, lam_g], [lam_f * h_cost],
-                          ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
-    hess_gn_triu = ca.Function("hess_gn_triu", [w, p, lam_f, lam_g], [lam_f * ca.triu(h_cost)],
-                               ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
     n_w, n_g = int(w.numel()), int(g.numel())
-    return OCP(nlp=nlp, lbx=np.array(b.lbx), ubx=np.array(b.ubx), lbg=np.array(b.lbg),
-               ubg=np.array(b.ubg), equality=b.eq, z_idx=z_idx, u_idx=u_idx, s_idx=s_idx,
-               margin_rows=rows["margin_rows"], margin_slack=rows["margin_slack"],
-               terminal_rows=rows["terminal_rows"], terminal_slack=rows["terminal_slack"],
-               n_margins=n_m, hess_gn=hess_gn, hess_gn_triu=hess_gn_triu,
-               hess_euler=hess_euler, hess_euler_triu=hess_euler_triu, p_layout=p_layout,
-               n_w=n_w, n_g=n_g, n_p=int(p.numel()),
-               shift_w=_shift_map(n_w, [z_idx, u_idx, rows["margin_slack"]]),
+    hess = _hessians(model, st, v, par, margin_fn, w, cost, n_g)
+    return OCP(nlp={"x": w, "p": par.p, "f": cost, "g": g},
+               lbx=np.array(b.lbx), ubx=np.array(b.ubx), lbg=np.array(b.lbg),
+               ubg=np.array(b.ubg), equality=b.eq, z_idx=v.z_idx, u_idx=v.u_idx,
+               s_idx=v.s_idx, margin_rows=rows["margin_rows"],
+               margin_slack=rows["margin_slack"], terminal_rows=rows["terminal_rows"],
+               terminal_slack=rows["terminal_slack"], n_margins=n_m, **hess,
+               p_layout=par.layout, n_w=n_w, n_g=n_g, n_p=int(par.p.numel()),
+               shift_w=_shift_map(n_w, [v.z_idx, v.u_idx, rows["margin_slack"]]),
                shift_g=_shift_map(n_g, [[rows["path"][0][:NZ], *rows["dyn"]],
                                         rows["margin_rows"]]))
 

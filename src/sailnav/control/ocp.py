@@ -61,7 +61,8 @@ class OCP:
         Row indices in ``g`` of the margins at stages ``0..N`` (N + 1 arrays; no arrays
         without margins), in the order of ``margin_slack``.
     margin_slack
-        Indices in ``w`` of the slacks of those rows (N arrays).
+        Indices in ``w`` of the slacks of those rows (N + 1 arrays; the slacks of stage N
+        sit in ``s_{N-1}``, after those of stage N - 1).
     terminal_rows, terminal_slack
         Rows of the terminal box and their slacks.
     n_margins

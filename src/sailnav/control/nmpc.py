@@ -233,8 +233,8 @@ class NMPC:
         soft = c.soft if c is not None else True
         self._hard_rows = (np.asarray(self.ocp.equality, dtype=bool) if soft
                            else np.ones(self.ocp.n_g, dtype=bool))
-        self.signs = SignSchedule(c, self.settings.horizon, self.settings.dt, self.families,
-                                  self.ocp.n_margins)
+        self.sign_schedule = SignSchedule(c, self.settings.horizon, self.settings.dt,
+                                          self.families, self.ocp.n_margins)
         """The signs of the sign-locked rows and the gates of the margin rows."""
         self.pilot: TackPilot | None = None
         """The controller's own tack decision (aware, ``tacking.mode = "beat"``)."""
@@ -270,7 +270,7 @@ class NMPC:
         self._u_prev = np.array([0.0, 0.5])
         self.n_steps = 0
         self.n_failed = 0
-        self.signs.reset()
+        self.sign_schedule.reset()
         if self.pilot is not None:
             self.pilot.reset()
 
@@ -353,7 +353,7 @@ class NMPC:
 
         See :meth:`~sailnav.control.signs.SignSchedule.end_signs`.
         """
-        return self.signs.end_signs(x, ref, wind, target, self._pred)
+        return self.sign_schedule.end_signs(x, ref, wind, target, self._pred)
 
     def _fallback(self, x: np.ndarray | None = None,
                   ref: np.ndarray | None = None) -> np.ndarray:
@@ -437,9 +437,9 @@ class NMPC:
             if not (np.all(np.isfinite(ref)) and np.all(np.isfinite(wind_h))):
                 raise ValueError("reference or wind is not finite")
             z0 = np.r_[x, self._u_prev]
-            target = self.signs.lookahead(reference, t, ref)
-            sign = self.signs.signs(x, ref, wind_h, target, self._pred)
-            gate, suspended = self.signs.gates(sign, reference, t)
+            target = self.sign_schedule.lookahead(reference, t, ref)
+            sign = self.sign_schedule.signs(x, ref, wind_h, target, self._pred)
+            gate, suspended = self.sign_schedule.gates(sign, reference, t)
             p = np.r_[z0, ref.ravel(), wind_h.ravel(), sign.T.ravel(), gate.T.ravel()]
             res = self._solve(z0, wind_h, p)
         except Exception as exc:  # a solver must never stop the closed loop

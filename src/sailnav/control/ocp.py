@@ -20,6 +20,12 @@ state fixed they constrain the first input, the one that is applied), ``path_k``
 The cost is a sum of squares of residuals that are linear in ``w`` (tracking, inputs,
 rates, L2 slack) plus the linear L1 slack term, so its Hessian is constant (used by the
 optional Gauss-Newton Hessian).
+
+:func:`build_ocp` assembles the NLP from its parts, in this order: the parameters
+(:func:`_parameters`), the simple bounds (:func:`_bounds`), the decision variables
+(:func:`_variables`), the cost (:func:`_cost`: tracking, input effort, input rate, slack),
+the constraint rows (:func:`_constraints`: shooting gaps, initial state, gated margins,
+terminal box) and the approximate Hessians (:func:`_hessians`).
 """
 
 from __future__ import annotations

@@ -59,7 +59,7 @@ class SignSchedule:
         The measured signs with hysteresis (``sign_rule = "measured"``).
     end
         The signs the reference asked for at the last stage, at the last step.
-    schedule
+    current
         The receding schedule, (2, N + 1), or ``None`` before the first step.
     """
 
@@ -92,7 +92,7 @@ class SignSchedule:
         """Forget the schedule and the measured signs."""
         self.measured = np.ones(2)
         self.end = np.ones(2)
-        self.schedule: np.ndarray | None = None
+        self.current: np.ndarray | None = None
 
     # ------------------------------------------------------------------ signs
     def signs(self, x: np.ndarray, ref: np.ndarray, wind: np.ndarray,
@@ -126,24 +126,24 @@ class SignSchedule:
         if target is None:
             target = ref[-1, :2]
         self.end = self.end_signs(x, ref, wind, target, pred)
-        if self.schedule is None:
+        if self.current is None:
             sched = np.tile(np.where(np.abs(meas) > eps, np.sign(meas),
                                      self.end)[:, None], (1, n + 1))
             sched[:, -1] = self.end
         else:
-            sched = np.column_stack([self.schedule[:, 1:], self.end])
+            sched = np.column_stack([self.current[:, 1:], self.end])
             if pred is not None:
                 # A stage whose previous prediction is clearly on the other side (it paid
                 # slack to get there) adopts that side; not a stage whose row was off.
                 vals = pred[1:n + 1][:, [5, 7]].T
-                was_on = self.schedule[:, 1:] == self.schedule[:, :-1]
+                was_on = self.current[:, 1:] == self.current[:, :-1]
                 flip = ((np.sign(vals) * sched[:, :-1] < 0) & (np.abs(vals) > eps[:, None])
                         & was_on)
                 sched[:, :-1] = np.where(flip, -sched[:, :-1], sched[:, :-1])
         # Stage 0 is the measurement: it keeps the side it is clearly on.
         flip0 = (np.sign(meas) * sched[:, 0] < 0) & (np.abs(meas) > eps)
         sched[:, 0] = np.where(flip0, -sched[:, 0], sched[:, 0])
-        self.schedule = sched
+        self.current = sched
         return sched.copy()
 
     def end_signs(self, x: np.ndarray, ref: np.ndarray, wind: np.ndarray,

@@ -19,9 +19,9 @@ The surge family's ``default`` form is the paper's: the thrust of the applied in
 the resistance, which also forbids easing the sheet to slow down. ``available`` asks only
 that the thrust at the best sheet exceeds the resistance: the boat keeps the ability to
 accelerate (``k_x > 0`` is reachable by the input), whatever sheet it applies now. The best
-sheet is a smooth maximum over ``n_sheets`` sheet settings and the applied one (pairwise ``(a + b)/2 + sqrt(((a - b)/2)^2 + delta^2)``, ``delta = 1`` N);
-the settings are chosen by the sail's angle of attack (``attack_range_deg``), where the
-thrust maximum lies.
+sheet is a smooth maximum over ``n_sheets`` sheet settings and the applied one (pairwise
+``(a + b)/2 + sqrt(((a - b)/2)^2 + delta^2)``, ``delta = 1`` N); the settings are chosen by
+the sail's angle of attack (``attack_range_deg``), where the thrust maximum lies.
 
 ``s`` is a sign parameter (``+1`` or ``-1``) that locks the side of the sway and yaw-rate
 constraints (convex in ``v`` and ``r``); ``abs`` and ``squared`` allow either side (the
@@ -249,8 +249,10 @@ class Margins:
         return g / s.scale(family) if normalized else g
 
     def available_thrust(self) -> ca.SX:
-        """``tau_x`` at the best sheet: a smooth maximum over ``n_sheets`` sheets and the
-        applied one (an expression of ``model.x``, ``model.u``, ``model.w``; N)."""
+        """``tau_x`` at the best sheet (N), an expression of ``model.x``, ``model.u``, ``model.w``.
+
+        A smooth maximum over ``n_sheets`` sheets and the applied one.
+        """
         m = self.model
         tau = surge_force(m)
         best = tau

@@ -85,6 +85,8 @@ class SolveResult:
         The objective at ``w``.
     shortfall
         Largest shortfall of a soft row (slack not yet raised; reported as slack).
+    solver_time
+        Wall time (s) of the NLP solver calls alone (every attempt).
     """
 
     ok: bool
@@ -97,6 +99,7 @@ class SolveResult:
     lam_g: np.ndarray | None = None
     cost: float = float("nan")
     shortfall: float = 0.0
+    solver_time: float = 0.0
 
     @classmethod
     def failed(cls, status: str) -> SolveResult:
@@ -447,7 +450,7 @@ class NMPC:
         info = StepInfo(status=res.status, success=res.ok, iterations=res.iterations)
         info.extra.update(constraint_violation=float(res.violation), signs=sign,
                           cold_retry=res.retried, tack_suspended=suspended,
-                          soft_shortfall=res.shortfall)
+                          soft_shortfall=res.shortfall, solver_time=res.solver_time)
         if self.pilot is not None:
             info.extra["tack_event"] = self.pilot.last_event
             info.extra["beating"] = self.pilot.active
@@ -506,12 +509,15 @@ class NMPC:
         ocp = self.ocp
         retried = False
         iters = 0
+        t_solver = 0.0
         while True:
             cold = self._w is None
             w0, lam_x0, lam_g0 = self._warm_start(z0, wind_h)
             self._last_solver = self._init_solver if cold else self.solver
+            t0 = time.perf_counter()
             sol = self._last_solver(x0=w0, p=p, lbx=ocp.lbx, ubx=ocp.ubx, lbg=ocp.lbg,
                                     ubg=ocp.ubg, lam_x0=lam_x0, lam_g0=lam_g0)
+            t_solver += time.perf_counter() - t0
             stats = self._stats()
             w = np.asarray(sol["x"]).ravel()
             g = np.asarray(sol["g"]).ravel()
@@ -523,7 +529,8 @@ class NMPC:
                                    retried=retried, w=w,
                                    lam_x=np.asarray(sol["lam_x"]).ravel(),
                                    lam_g=np.asarray(sol["lam_g"]).ravel(),
-                                   cost=float(sol["f"]), shortfall=shortfall)
+                                   cost=float(sol["f"]), shortfall=shortfall,
+                                   solver_time=t_solver)
             self._w = None  # the retry starts from the model's roll-out
             retried = True
 

@@ -46,6 +46,7 @@ class Recorder:
         self.wind_meas = np.zeros((n_steps, 2))
         self.ref = np.zeros((n_steps, 4))
         self.solve_time = np.zeros(n_steps)
+        self.solver_time = np.full(n_steps, np.nan)
         self.iterations = np.zeros(n_steps)
         self.success = np.zeros(n_steps, dtype=bool)
         self.fallback = np.zeros(n_steps, dtype=bool)
@@ -76,6 +77,7 @@ class Recorder:
         self.wind_meas[k] = wind_meas
         self.ref[k] = ref
         self.solve_time[k] = info.solve_time
+        self.solver_time[k] = info.extra.get("solver_time", np.nan)
         self.iterations[k] = info.iterations
         self.success[k] = info.success
         self.fallback[k] = info.fallback
@@ -97,6 +99,7 @@ class Recorder:
         """The recorded rows (only the steps taken), by name."""
         n = self.n
         return {k: getattr(self, k)[:n] for k in (
-            "t", "x", "x_est", "u", "wind", "wind_meas", "ref", "solve_time", "iterations",
+            "t", "x", "x_est", "u", "wind", "wind_meas", "ref", "solve_time", "solver_time",
+            "iterations",
             "success", "fallback", "max_slack", "cost", "step_time", "leg", "pred_margin_min",
             "predicted")} | {"decisions": list(self.decisions)}

@@ -235,6 +235,7 @@ class RunResult:
             ref_psi=("time", pad(ref[:, 2])), ref_speed=("time", pad(ref[:, 3])),
             aw_angle=("time", aw), sail_angle=("time", sail_angle),
             solve_time=("time", pad(records["solve_time"])),
+            solver_time=("time", pad(records.get("solver_time", np.full(n, np.nan)))),
             step_time=("time", pad(records.get("step_time", np.full(n, np.nan)))),
             leg=("time", np.append(np.asarray(records.get("leg", np.zeros(n)), dtype=int),
                                    int(leg_final))),
@@ -307,6 +308,8 @@ class RunResult:
         last = self.legs[-1]
         current = self.legs[int(leg[-1])] if len(leg) else last  # the leg sailed at the end
         st, sp = st[np.isfinite(st)], sp[np.isfinite(sp)]
+        nl = ds.solver_time.values[:-1] * 1e3 if "solver_time" in ds else np.full(len(dt), np.nan)
+        nl = nl[np.isfinite(nl)]
         m: dict[str, Any] = {
             "controller": controller,
             "status": self.status,
@@ -333,6 +336,7 @@ class RunResult:
             "max_slack": float(np.nanmax(ds.max_slack.values)) if len(dt) else 0.0,
             **_timing("solve_ms", st, with_min=True),
             **_timing("step_ms", sp),
+            **_timing("nlp_ms", nl),
             "wall_time": float(wall_time),
         }
         for name in MARGIN_NAMES:

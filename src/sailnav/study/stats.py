@@ -31,7 +31,8 @@ __all__ = [
 SUMMARY_METRICS = ("final_distance", "min_distance", "arrival_time", "rmse_path",
                    "rmse_time", "time_low_controllability", "n_tacks", "fallbacks",
                    "max_slack", "solve_ms_median", "solve_ms_p95", "solve_ms_max",
-                   "wall_time")
+                   "step_ms_median", "step_ms_p95", "step_ms_max", "nlp_ms_median",
+                   "n_decisions", "wall_time")
 """Metrics summarised per cell (``arrival_time`` over the runs that arrived)."""
 
 PAIRED_METRICS = ("final_distance", "time_low_controllability", "rmse_path", "arrival_time",

@@ -1,0 +1,86 @@
+"""Real-time figures of the controllers as the closed loop times them, on matrix cells.
+
+Targets, for the default aware controller with its tack decision:
+- the controller step: median <= 6 ms, p95 <= 20 ms, max < 100 ms;
+- >= 99.5 % of steps solved without fallback;
+- the NLP solver call alone: median <= 3 ms.
+
+Each run is ``sailnav.loop.run`` of a cell of ``studies/robustness.toml``: the comparison case,
+90 s, stopping at arrival, nominal plant, perfect sensing. Every step's records are pooled
+per controller:
+- ``loop`` is the whole step as the loop times it (sensing, reference, controller);
+- ``ctrl`` is the controller's ``step``;
+- ``nlp`` is the solver call alone.
+
+The first run of each controller loads or builds its compiled solver; its first step is
+the cold start.
+
+Usage::
+
+    python benchmarks/bench_realtime.py [--seeds 3] [--cells reconstruction,unexpected,...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from sailnav.study.closedloop import run
+from sailnav.study.commands import scenario_path
+from sailnav.study.scenario import load_scenario
+
+CELLS = {
+    "reconstruction": {},
+    "sigma10": {"wind": {"sigma": 0.1745}},
+    "backing_slow": {"wind": {"drift": -0.06}},
+    "backing_fast": {"wind": {"drift": -0.2}},
+    "light_gusty": {"wind": {"speed": 2.5,
+                             "gusts": {"intensity": 0.2, "correlation_time": 5.0}}},
+    "unexpected": {"wind": {"drift": 0.0},
+                   "planner": {"reference_wind": "planner", "drift": -0.11906}},
+}
+
+
+def _stats(ms: np.ndarray) -> str:
+    ms = ms[np.isfinite(ms)]
+    return (f"{np.median(ms):6.2f} {np.percentile(ms, 95):6.2f} {ms.max():7.1f}"
+            if ms.size else "   n/a")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--cells", default=",".join(CELLS))
+    ap.add_argument("--controllers", default="aware,baseline")
+    args = ap.parse_args()
+    base = load_scenario(scenario_path("comparison")).with_changes(
+        duration=90.0, goal={"on_arrival": "stop"})
+    print(f"cells: {args.cells}; seeds 1..{args.seeds}; times in ms per step "
+          "(median, p95, max)")
+    print(f"{'controller':10s} {'steps':>6s} {'loop':>21s} {'ctrl':>21s} {'nlp':>21s} "
+          f"{'iter med':>8s} {'no fallback %':>13s} {'wall s':>7s}")
+    for kind in args.controllers.split(","):
+        loop, ctrl, nlp, it, fb = [], [], [], [], []
+        t0 = time.perf_counter()
+        for cell in args.cells.split(","):
+            sc = base.with_changes(**CELLS[cell], controller={"kind": kind})
+            for seed in range(1, args.seeds + 1):
+                d = run(sc, seed).data
+                loop.append(d.step_time.values[:-1])
+                ctrl.append(d.solve_time.values[:-1])
+                nlp.append(d.solver_time.values[:-1])
+                it.append(d.iterations.values[:-1])
+                fb.append(d.fallback.values[:-1])
+        loop, ctrl, nlp, it, fb = (np.concatenate(a) for a in (loop, ctrl, nlp, it, fb))
+        ok = 100.0 * (1.0 - np.nanmean(fb))
+        print(f"{kind:10s} {len(loop):6d} {_stats(1e3 * loop):>21s} {_stats(1e3 * ctrl):>21s} "
+              f"{_stats(1e3 * nlp):>21s} {np.nanmedian(it):8.0f} {ok:13.2f} "
+              f"{time.perf_counter() - t0:7.1f}", flush=True)
+    print("targets (aware): ctrl median <= 6, p95 <= 20, max < 100; nlp median <= 3; "
+          ">= 99.5 % without fallback")
+
+
+if __name__ == "__main__":
+    main()

@@ -37,25 +37,20 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 import time
 import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+from bench_nmpc import GOAL, TWS, Case, leg
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-
-from bench_nmpc import GOAL, TWS, Case, leg  # noqa: E402
-
-from sailnav.control.base import ReferenceWindow  # noqa: E402
-from sailnav.control.nmpc import NMPC  # noqa: E402
-from sailnav.control.ocp import stage_dynamics  # noqa: E402
-from sailnav.control.settings import NMPCSettings, parse_nmpc_settings  # noqa: E402
-from sailnav.model.yacht import STATE_NAMES, YachtModel  # noqa: E402
-from sailnav.sim.simulate import Plant  # noqa: E402
+from sailnav.control.base import ReferenceWindow
+from sailnav.control.nmpc import NMPC
+from sailnav.control.ocp import stage_dynamics
+from sailnav.control.settings import NMPCSettings, parse_nmpc_settings
+from sailnav.model.yacht import STATE_NAMES, YachtModel
+from sailnav.sim.simulate import Plant
 
 __all__ = ["DoMPC", "Loop", "Robust", "StepRecord", "comparison_case", "lockstep", "main", "stats"]
 

@@ -214,6 +214,7 @@ class DoMPC:
                                                      flags=("-O1",))
         self.build_time = time.perf_counter() - t0
         self.mpc = mpc
+        self._eps_idx = np.asarray(mpc.opt_x.f["_eps"], dtype=int) if self.n_m else None
         self.n_w = int(mpc.nlp["x"].numel())
         self.n_g = int(mpc.nlp["g"].numel())
         self.dt = st.dt
@@ -258,9 +259,11 @@ class DoMPC:
         u = np.asarray(self.mpc.make_step(x)).ravel()
         elapsed = time.perf_counter() - t0
         stats = self.mpc.solver_stats
+        slack = (float(np.max(np.asarray(self.mpc.opt_x_num.master).ravel()[self._eps_idx]))
+                 if self.n_m else 0.0)
         return StepRecord(u=u, solve_time=elapsed, solver_time=float(stats.get("t_wall_total",
                           np.nan)), success=bool(stats.get("success", False)),
-                          iterations=int(stats.get("iter_count", 0)))
+                          iterations=int(stats.get("iter_count", 0)), info={"slack": slack})
 
 
 def comparison_case(model: YachtModel, t_end: float = 45.0) -> Case:
@@ -323,7 +326,7 @@ def lockstep(model: YachtModel, case: Case, loops: list[Loop]) -> list[Loop]:
                                  info.iterations)
                 slack = info.max_slack
                 tslack = info.extra.get("terminal_slack", 0.0)
-                du = 0.0
+                du = np.nan
             else:
                 signs = gate = None
                 du = np.nan
@@ -337,7 +340,7 @@ def lockstep(model: YachtModel, case: Case, loops: list[Loop]) -> list[Loop]:
                 u = rec.u
                 if lp.shadow is not None:
                     du = float(np.max(np.abs(np.rad2deg(u - u_s))))
-                slack = tslack = np.nan
+                slack, tslack = rec.info["slack"], np.nan
             lp.rec["time"].append(rec.solve_time)
             lp.rec["solver_time"].append(rec.solver_time)
             lp.rec["iters"].append(rec.iterations)
@@ -365,12 +368,14 @@ def stats(lp: Loop) -> dict:
             "du_med": np.nanmedian(r["du"]) if np.isfinite(r["du"]).any() else np.nan,
             "du_max": np.nanmax(r["du"]) if np.isfinite(r["du"]).any() else np.nan,
             "goal": float(np.hypot(*(lp.x[:2] - GOAL))), "steps": len(t), "alive": lp.alive,
+            "slack": float(np.nanmax(r["slack"], initial=0.0)),
             "tslack": (np.nanmax(r["terminal_slack"]) if np.isfinite(r["terminal_slack"]).any()
                        else np.nan)}
 
 
 HEADER = (f"{'controller':<34} {'med':>6} {'p95':>6} {'max':>7} {'ipopt':>6} {'it med':>6} "
-          f"{'ok %':>6} {'RMSE m':>7} {'du med':>6} {'du max':>6} {'goal m':>6}  build")
+          f"{'ok %':>6} {'RMSE m':>7} {'du med':>6} {'du max':>6} {'goal m':>6} {'slack':>6}  "
+          "build")
 
 
 def row(lp: Loop, build: str) -> str:
@@ -378,9 +383,12 @@ def row(lp: Loop, build: str) -> str:
     s = stats(lp)
     solver = f"{s['solver_med']:6.1f}" if isinstance(lp.ctrl, DoMPC) else f"{'':>6}"
     end = "" if s["alive"] else f"  (plant stopped after {s['steps']} steps)"
+    du = (f"{s['du_med']:6.2f} {s['du_max']:6.2f}" if np.isfinite(s["du_med"])
+          else f"{'':>6} {'':>6}")
     return (f"{lp.label:<34} {s['med']:6.1f} {s['p95']:6.1f} {s['max']:7.1f} {solver} "
-            f"{s['it_med']:6.0f} {s['ok']:6.1f} {s['rmse']:7.2f} {s['du_med']:6.2f} "
-            f"{s['du_max']:6.2f} {s['goal']:6.2f}  {build}{end}")
+            f"{s['it_med']:6.0f} {s['ok']:6.1f} {s['rmse']:7.2f} {du} {s['goal']:6.2f} "
+            f"{s['slack']:6.2f}  "
+            f"{build}{end}")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -214,11 +214,31 @@ class DoMPC:
                                                      flags=("-O1",))
         self.build_time = time.perf_counter() - t0
         self.mpc = mpc
-        self._eps_idx = np.asarray(mpc.opt_x.f["_eps"], dtype=int) if self.n_m else None
+        self._eps_idx = self._used_slacks() if self.n_m else None
         self.n_w = int(mpc.nlp["x"].numel())
         self.n_g = int(mpc.nlp["g"].numel())
         self.dt = st.dt
         self.horizon_times = st.dt * np.arange(n + 1)
+
+    def _used_slacks(self) -> np.ndarray:
+        """Indices of the slacks the scenario tree uses; the others are fixed at 0.
+
+        do-mpc 5.1.2 creates a slack per stage and scenario, also for the scenarios that do
+        not exist yet at the first stages of a tree (two of the three at the first node with
+        ``n_robust = 1``). Those appear in no row and no cost, so IPOPT's barrier drives them
+        towards infinity (1e5 after a few steps, more iterations each solve); their upper
+        bound is set to 0.
+        """
+        mpc, used = self.mpc, []
+        n_sc = mpc.scenario_tree["n_scenarios"]
+        n_max = max(n_sc)
+        for k in range(self.settings.horizon):
+            for sc in range(n_max):
+                if sc < n_sc[k]:
+                    used.extend(mpc.opt_x.f["_eps", k, sc])
+                else:
+                    mpc._ub_opt_x["_eps", k, sc] = 0.0  # the bounds solve() passes to IPOPT
+        return np.asarray(used, dtype=int)
 
     def reset(self, x0: np.ndarray, u0: np.ndarray) -> None:
         """Initial state, the input applied before the first step, and do-mpc's guess."""
@@ -477,6 +497,8 @@ def main(argv: list[str] | None = None) -> None:
             print(f"  {d_label:<27} / {s_label:<28} median {a['med'] / b['med']:5.1f}x, "
                   f"RMSE {a['rmse'] / b['rmse']:4.2f}x ({a['med']:.1f} vs {b['med']:.1f} ms)")
     tslack = max(s[k]["tslack"] for k in s if k.startswith("sailnav"))
+    shooting = ("the same RK4 shooting step (a discrete do-mpc model)" if args.rk4
+                else "collocation (Radau, degree 2) vs RK4 shooting")
     print(f"\nmade equal: prediction model (YachtModel.smooth_variant), N = {base.horizon}, "
           f"dt = {base.dt} s, tracking / input / input-rate / terminal weights, input and "
           "roll bounds, reference, wind held over the horizon, the eq-20 rows (same function,"
@@ -484,7 +506,7 @@ def main(argv: list[str] | None = None) -> None:
           + ("compiled C for both (cached; sailnav -O2, do-mpc its own -O1)" if jit
              else "interpreted, both"))
     print("differs: IPOPT/MUMPS (tol 1e-8, no cap, unshifted warm start) vs SQP (piqp, 3 "
-          f"iterations, shifted primal-dual warm start); {disc} vs RK4 shooting; do-mpc's "
+          f"iterations, shifted primal-dual warm start); {shooting}; do-mpc's "
           "slack is L1 only (sailnav + 10 s^2), its rows sit at stages 0..N-1 (sailnav "
           f"0..N), no terminal box (sailnav's largest terminal slack here: {tslack:.3f} m)")
 

@@ -75,3 +75,17 @@ def test_multistage_with_zero_spread_is_the_standard_mpc():
     np.testing.assert_allclose(u["flat"], u["std"], atol=1e-6)
     assert np.max(np.abs(u["spread"] - u["std"])) > 1e-4
     np.testing.assert_allclose(Robust(0.1, 4.0).offsets, [0.0, 0.2, -0.2])
+
+
+def test_multistage_slacks_of_missing_scenarios_are_fixed_at_zero():
+    """The tree has one node at stage 0 and three after it: the slacks do-mpc creates for
+    the two missing stage-0 scenarios are bounded to 0, the others are free (>= 0)."""
+    aware = _sailnav(True)
+    ctrl = DoMPC(model(), aware.settings, aware.margin_fn, Robust(np.deg2rad(5.0), 2.0))
+    n, n_m = ctrl.settings.horizon, ctrl.n_m
+    assert ctrl._eps_idx.size == (1 + 3 * (n - 1)) * n_m
+    ub = np.asarray(ctrl.mpc._ub_opt_x.cat).ravel()
+    eps = np.asarray(ctrl.mpc.opt_x.f["_eps"])
+    unused = np.setdiff1d(eps, ctrl._eps_idx)
+    assert unused.size == 2 * n_m
+    assert np.all(ub[unused] == 0.0) and np.all(np.isinf(ub[ctrl._eps_idx]))

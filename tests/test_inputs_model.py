@@ -180,3 +180,11 @@ def test_boat_path_with_nul_is_a_config_error():
 def test_polar_container_refuses_non_numbers():
     with pytest.raises(ConfigError, match="must be numbers"):
         Polar(["a", "b"], [4.0], [1.0, 2.0])
+
+
+def test_a_boat_name_longer_than_the_file_system_allows_is_bad_input():
+    from sailnav.errors import ConfigError
+    from sailnav.model.params import load_boat
+
+    with pytest.raises(ConfigError, match="cannot be read"):
+        load_boat("9" * 400)

@@ -119,7 +119,12 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     """Read a TOML file, turning a syntax error into a :class:`ConfigError` naming the file."""
     path = Path(path)
     src = str(path)
-    if path.is_dir():
+    try:
+        is_dir = path.is_dir()
+    except OSError as exc:  # e.g. a name longer than the file system allows
+        raise ConfigError(f"{str(path)[:120]}: cannot be read ({exc.strerror or exc})",
+                          source=src) from exc
+    if is_dir:
         raise ConfigError(f"{path}: is a folder, not a TOML file", source=src)
     try:
         raw = path.read_bytes()

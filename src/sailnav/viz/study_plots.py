@@ -8,6 +8,7 @@ trajectories of every controller.
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -128,7 +129,10 @@ def plot_fan(res: StudyResult, scenario: str, path: str | Path | None = None,
             for x, y in zip(xs, ys, strict=True):
                 ax.plot(y, x, color=col, lw=0.8, alpha=alpha)
             if len(xs) and np.isfinite(xs).any():
-                with np.errstate(all="ignore"):
+                # Columns after every run has stopped are all NaN: their median is NaN
+                # (not drawn), which numpy warns about.
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)
                     ax.plot(np.nanmedian(ys, axis=0), np.nanmedian(xs, axis=0), color="k",
                             lw=1.2, ls="--", label="pointwise median")
                 east += [np.nanmin(ys), np.nanmax(ys)]

@@ -137,3 +137,10 @@ def test_closed_loop_a_reference_into_the_wind_is_beaten_to_the_goal():
     assert "decision_beat" in kinds and beat.metrics["n_decisions"] >= 1
     assert beat.metrics["fallbacks"] == 0
     assert held.metrics["n_decisions"] == 0
+    # the zone time splits into stalled and sailing time; the beat never stalls in it
+    for res in (beat, held):
+        m = res.metrics
+        assert m["time_low_controllability_stalled"] + m[
+            "time_low_controllability_sailing"] == pytest.approx(m["time_low_controllability"])
+    assert beat.metrics["time_low_controllability_stalled"] == 0.0
+    assert held.metrics["time_low_controllability"] > 60.0

@@ -24,10 +24,16 @@ from sailnav.io import (
 from sailnav.io.runset import MANIFEST_SUFFIX
 from sailnav.model.yacht import STATE_NAMES, YachtModel
 
-__all__ = ["LOW_CONTROLLABILITY_DEG", "MARGIN_NAMES", "RunResult", "path_distance", "run_id_of"]
+__all__ = ["LOW_CONTROLLABILITY_DEG", "MARGIN_NAMES", "STALL_SPEED", "RunResult", "path_distance",
+           "run_id_of"]
 
 LOW_CONTROLLABILITY_DEG = 30.0
 """Half-width of the low-controllability zone around head to wind (the paper: +-30 deg)."""
+STALL_SPEED = 0.5
+"""Surge speed (m/s) below which time in the low-controllability zone counts as stalled: a
+quarter of the 12 m yacht's close-hauled speed in 4 m/s (2 m/s), where the rudder's
+authority goes with the flow (metric ``time_low_controllability_stalled``; the rest of the
+zone time, ``..._sailing``, is mostly close-hauled sailing at |AWA| 26-28 deg)."""
 
 MARGIN_NAMES = ("sway", "yaw_rate", "roll", "surge")
 
@@ -298,6 +304,7 @@ class RunResult:
         d_time = np.hypot(*(p[:-1] - ref_t).T)
         dt = np.diff(t)
         low = np.abs(np.rad2deg(ds.aw_angle.values[:-1])) < LOW_CONTROLLABILITY_DEG
+        stalled = ds.u.values[:-1] < STALL_SPEED
         st = ds.solve_time.values[:-1] * 1e3
         sp = ds.step_time.values[:-1] * 1e3 if "step_time" in ds else np.full(len(dt), np.nan)
         fb = np.nan_to_num(ds.fallback.values[:-1]).astype(bool)
@@ -330,6 +337,10 @@ class RunResult:
             "n_gybes": sum(e["kind"] == "gybe" for e in self.events),
             "n_decisions": sum(e["kind"].startswith("decision_") for e in self.events),
             "time_low_controllability": float(np.sum(dt[low])),
+            # The zone time split: stalled (surge speed below STALL_SPEED) and sailing
+            # (close-hauled at |AWA| 26-28 deg is inside the zone for this boat).
+            "time_low_controllability_stalled": float(np.sum(dt[low & stalled])),
+            "time_low_controllability_sailing": float(np.sum(dt[low & ~stalled])),
             "fallbacks": int(np.nansum(ds.fallback.values)),
             "fallback_share": float(np.nansum(ds.fallback.values)) / max(len(dt), 1),
             "success_rate": float(np.nanmean(ds.solve_success.values[:-1])) if len(dt) else 1.0,

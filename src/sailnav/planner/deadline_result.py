@@ -20,10 +20,17 @@ import numpy as np
 from numba import njit
 
 from sailnav.errors import ConfigError
-from sailnav.io import atomic_path, package_versions
+from sailnav.io import package_versions
 from sailnav.planner.controls import ControlSet
 from sailnav.planner.grid import Grid
 from sailnav.planner.lookup import policy_many, rule_code, value_at
+from sailnav.planner.netcdf import (
+    control_set_from,
+    control_set_variables,
+    label_grid,
+    read_result,
+    write_dataset,
+)
 from sailnav.planner.problem import PlannerProblem
 from sailnav.planner.result import PolicyLookup, _tack_index
 
@@ -219,10 +226,7 @@ class DeadlineResult:
                 "value_layer": ("s", self.value_layers),
                 "control_index": (dl, srt(self.control)),
                 "switch": (dl, srt(self.switch)),
-                "control_angle": ("control", self.controls.angle, {"units": "rad"}),
-                "control_speed": ("control", self.controls.speed, {"units": "m/s"}),
-                "table_angle": ("table", self.controls.table_angle, {"units": "rad"}),
-                "table_speed": ("table", self.controls.table_speed, {"units": "m/s"}),
+                **control_set_variables(self.controls),
             },
             coords={"s": self.s, "layer": np.arange(self.control.shape[0]) * self.ds,
                     "tack": [1, 2], "r": self.grid.r, "theta": self.grid.theta},
@@ -237,9 +241,7 @@ class DeadlineResult:
         )
         ds["s"].attrs["units"] = "s"
         ds["layer"].attrs.update(units="s", long_name="remaining time of the policy layer")
-        ds["r"].attrs["units"] = "m"
-        ds["theta"].attrs.update(units="rad", long_name="ccw angle from upwind to line of sight")
-        return ds
+        return label_grid(ds)
 
     @classmethod
     def from_dataset(cls, ds: xr.Dataset) -> DeadlineResult:
@@ -259,9 +261,7 @@ class DeadlineResult:
             problem=PlannerProblem.model_validate_json(ds.attrs["problem"]),
             settings=DeadlineSettings.model_validate_json(ds.attrs["deadline"]),
             grid=Grid(**json.loads(ds.attrs["grid"])),
-            controls=ControlSet(ds["control_angle"].values.copy(),
-                                ds["control_speed"].values.copy(),
-                                ds["table_angle"].values.copy(), ds["table_speed"].values.copy()),
+            controls=control_set_from(ds),
             value=back("w", np.float32), value_layers=ds["value_layer"].values.astype(np.int64),
             control=back("control_index", ctrl.dtype), switch=back("switch", np.int8),
             stats=DeadlineStats(**json.loads(ds.attrs["stats"])),
@@ -270,28 +270,12 @@ class DeadlineResult:
 
     def save(self, path: str | Path) -> Path:
         """Write the result to a NetCDF file atomically; returns the path."""
-        path = Path(path)
-        with atomic_path(path) as tmp:
-            self.to_dataset().to_netcdf(tmp, engine="netcdf4")
-        return path
+        return write_dataset(self.to_dataset(), path)
 
     @classmethod
     def load(cls, path: str | Path) -> DeadlineResult:
         """Read a result written by :meth:`save`."""
-        import xarray as xr
-
-        path = Path(path)
-        if not path.is_file():
-            raise ConfigError(f"{path}: no such file (a deadline.nc is expected)",
-                              source=str(path))
-        try:
-            with xr.open_dataset(path, engine="netcdf4") as ds:
-                return cls.from_dataset(ds.load())
-        except ConfigError:
-            raise
-        except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise ConfigError(f"{path}: not a deadline plan written by DeadlineResult.save: "
-                              f"{type(exc).__name__}: {exc}", source=str(path)) from None
+        return read_result(path, cls.from_dataset, "deadline.nc", "DeadlineResult.save")
 
     # ------------------------------------------------------------------ plots
     def plot_value(self, s: Any, tack: int = 1, **kwargs: Any) -> Figure:

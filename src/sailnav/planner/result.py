@@ -16,10 +16,17 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from sailnav.errors import ConfigError
-from sailnav.io import atomic_path, package_versions
+from sailnav.io import package_versions
 from sailnav.planner.controls import ControlSet
 from sailnav.planner.grid import Grid
 from sailnav.planner.lookup import policy_many, rule_code, value_many
+from sailnav.planner.netcdf import (
+    control_set_from,
+    control_set_variables,
+    label_grid,
+    read_result,
+    write_dataset,
+)
 from sailnav.planner.problem import PlannerProblem
 
 if TYPE_CHECKING:
@@ -185,10 +192,7 @@ class PlanResult:
                                                   "long_name": "expected time to target"}),
                 "control_index": (dims, qrt(self.control)),
                 "switch": (dims, qrt(self.switch.astype(np.int8))),
-                "control_angle": ("control", self.controls.angle, {"units": "rad"}),
-                "control_speed": ("control", self.controls.speed, {"units": "m/s"}),
-                "table_angle": ("table", self.controls.table_angle, {"units": "rad"}),
-                "table_speed": ("table", self.controls.table_speed, {"units": "m/s"}),
+                **control_set_variables(self.controls),
             },
             coords={"tack": [1, 2], "r": self.grid.r, "theta": self.grid.theta},
             attrs={
@@ -199,9 +203,7 @@ class PlanResult:
                 "metadata": json.dumps(self.metadata),
             },
         )
-        ds["r"].attrs["units"] = "m"
-        ds["theta"].attrs.update(units="rad", long_name="ccw angle from upwind to line of sight")
-        return ds
+        return label_grid(ds)
 
     @classmethod
     def from_dataset(cls, ds: xr.Dataset) -> PlanResult:
@@ -218,9 +220,7 @@ class PlanResult:
         return cls(
             problem=PlannerProblem.model_validate_json(ds.attrs["problem"]),
             grid=Grid(**json.loads(ds.attrs["grid"])),
-            controls=ControlSet(ds["control_angle"].values.copy(),
-                                ds["control_speed"].values.copy(),
-                                ds["table_angle"].values.copy(), ds["table_speed"].values.copy()),
+            controls=control_set_from(ds),
             value=rqt("value", float), control=rqt("control_index", np.int16),
             switch=rqt("switch", bool), stats=SolveStats(**st),
             metadata=json.loads(ds.attrs["metadata"]),
@@ -228,29 +228,12 @@ class PlanResult:
 
     def save(self, path: str | Path) -> Path:
         """Write the result to a NetCDF file atomically; returns the path."""
-        path = Path(path)
-        with atomic_path(path) as tmp:
-            self.to_dataset().to_netcdf(tmp, engine="netcdf4")
-        return path
+        return write_dataset(self.to_dataset(), path)
 
     @classmethod
     def load(cls, path: str | Path) -> PlanResult:
         """Read a result written by :meth:`save`."""
-        import xarray as xr
-
-        path = Path(path)
-        if not path.exists():
-            raise ConfigError(f"{path}: file not found", source=str(path))
-        if not path.is_file():
-            raise ConfigError(f"{path}: not a file (a plan.nc is expected)", source=str(path))
-        try:
-            with xr.open_dataset(path, engine="netcdf4") as ds:
-                return cls.from_dataset(ds.load())
-        except ConfigError:
-            raise
-        except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise ConfigError(f"{path}: not a plan written by PlanResult.save: "
-                              f"{type(exc).__name__}: {exc}", source=str(path)) from None
+        return read_result(path, cls.from_dataset, "plan.nc", "PlanResult.save")
 
     # ------------------------------------------------------------------ plots
     def plot(self, paths: Any = None, **kwargs: Any) -> Figure:

@@ -31,6 +31,7 @@ Every change of mode or tack is an event (``TackPilot.events``, and the step's
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,8 +88,8 @@ class TackPilot:
         self._t_decision = -np.inf
         self._turn: tuple[float, float, float] | None = None  # (t0, heading0, heading1)
         self._t_into: float | None = None  # since when the reference heads into the wind
-        self._times: list[float] = []  # the measured wind's recent directions
-        self._dirs: list[float] = []
+        self._times: deque[float] = deque()  # the measured wind's recent directions
+        self._dirs: deque[float] = deque()
         self.events: list[TackEvent] = []
         self.last_event: TackEvent | None = None
 
@@ -115,20 +116,18 @@ class TackPilot:
 
     def _turn_rate(self, t: float, direction: float) -> float:
         """The measured wind's turning rate (rad/s): a line fitted over ``rate_window`` s."""
-        w = self.settings.rate_window
-        if self._dirs and direction - self._dirs[-1] > np.pi:
-            direction -= 2 * np.pi * np.round((direction - self._dirs[-1]) / (2 * np.pi))
-        elif self._dirs and self._dirs[-1] - direction > np.pi:
-            direction += 2 * np.pi * np.round((self._dirs[-1] - direction) / (2 * np.pi))
+        if self._dirs:  # on the branch of the previous direction
+            direction += 2 * np.pi * round((self._dirs[-1] - direction) / (2 * np.pi))
         self._times.append(t)
         self._dirs.append(direction)
-        while self._times and self._times[0] < t - w - 1e-9:
-            self._times.pop(0)
-            self._dirs.pop(0)
+        while self._times[0] < t - self.settings.rate_window - 1e-9:
+            self._times.popleft()
+            self._dirs.popleft()
         if len(self._times) < 3:
             return 0.0
-        ts = np.asarray(self._times) - t
-        return float(np.polyfit(ts, np.asarray(self._dirs), 1)[0])
+        ts = np.asarray(self._times)
+        ts = ts - ts.mean()
+        return float(np.dot(ts, np.asarray(self._dirs)) / np.dot(ts, ts))
 
     def _target(self, reference: ReferenceWindow, t: float) -> np.ndarray:
         """What the beat heads for: the reference's goal, or its look-ahead point."""

@@ -95,7 +95,8 @@ def polar(path: str, options: ModelOptions | None, source: str, tws: float) -> P
 def planner_problem(sc: Scenario, leg: int = 0) -> dict:
     """The planner settings of a scenario's leg in the planner's own schema (physical units).
 
-    The legs differ only in the target radius (the planner is relative to its goal).
+    The legs differ only in the target radius (the planner is relative to its goal): the
+    leg's goal radius, or ``planner.aim_radius``.
     """
     import numpy as np
 
@@ -106,7 +107,8 @@ def planner_problem(sc: Scenario, leg: int = 0) -> dict:
     sde = getattr(w, "kind", None) == "sde"
     drift = (w.drift if sde else 0.0) if p.drift == "wind" else p.drift
     vol = (w.sigma if sde else 0.0) if p.volatility == "wind" else p.volatility
-    return {"target_radius": sc.legs[leg].radius, "r_max": p.r_max, "tack_time": p.tack_time,
+    radius = sc.legs[leg].radius if p.aim_radius is None else p.aim_radius
+    return {"target_radius": radius, "r_max": p.r_max, "tack_time": p.tack_time,
             "drift": float(drift), "volatility": float(vol),
             "polar": {"source": GIVEN_POLAR if p.polar == "model" else p.polar,
                       "wind_speed": float(w.speed), "tws_unit": "m/s",

@@ -128,6 +128,13 @@ class PlannerSpec(Strict):
     policy of the time left). ``deadline`` (s, in (0, 86400]) is required with
     ``"deadline"``; with ``"expected_time"`` it is optional and only sets the
     ``arrived_by_deadline`` metric.
+
+    ``aim_radius`` (m): the radius of the disc the planner plans to reach (its target set),
+    at most every leg's goal radius. Default (``None``): the goal's own radius (the paper's
+    cases), so the reference ends on the edge of the goal disc: a boat that tracks it
+    perfectly grazes the disc, and an error of its position estimate or of its tracking
+    turns about half of its arrivals into near misses. A smaller disc makes the reference
+    lead into the goal.
     """
 
     mode: Literal["rollout", "online"] = "rollout"
@@ -148,6 +155,7 @@ class PlannerSpec(Strict):
     max_memory_mb: Annotated[float, Field(gt=0, le=1.0e7, allow_inf_nan=False)] = 2000.0
     objective: Literal["expected_time", "deadline"] = "expected_time"
     deadline: Annotated[float, Field(gt=0, le=86400.0, allow_inf_nan=False)] | None = None
+    aim_radius: Annotated[float, Field(gt=0, le=1000.0, allow_inf_nan=False)] | None = None
 
     @model_validator(mode="after")
     def _deadline_given(self) -> PlannerSpec:
@@ -292,8 +300,12 @@ class Scenario(Strict):
                     last.x, last.y, last.radius, last.on_arrival):
                 raise ValueError("give either [goal] or [mission] (a mission's goal is its last "
                                  "waypoint)")
+        aim = self.planner.aim_radius
         for i, g in enumerate(legs):
             where = f"mission.waypoints.{i}" if self.mission is not None else "goal"
+            if aim is not None and aim > g.radius:
+                raise ValueError(f"planner.aim_radius = {aim} m is larger than {where}.radius "
+                                 f"= {g.radius} m; give at most the smallest goal radius")
             if g.on_arrival == "next" and i == len(legs) - 1:
                 raise ValueError(f"{where}.on_arrival = 'next' but there is no next waypoint; "
                                  "use 'stop' or 'continue'")
@@ -309,9 +321,11 @@ class Scenario(Strict):
             if dist >= self.planner.r_max:
                 raise ValueError(f"planner.r_max ({self.planner.r_max} m) must exceed the "
                                  f"distance of every leg ({where}: {dist:.1f} m)")
-            if self.planner.dr > g.radius / 2:
+            target = g.radius if aim is None else aim
+            if self.planner.dr > target / 2:
+                name = f"{where}.radius" if aim is None else "planner.aim_radius"
                 raise ValueError(f"planner.dr ({self.planner.dr} m) must be at most "
-                                 f"{where}.radius / 2 ({g.radius / 2} m) to resolve the target")
+                                 f"{name} / 2 ({target / 2} m) to resolve the target")
 
     @model_validator(mode="after")
     def _check(self) -> Scenario:

@@ -13,7 +13,8 @@ from sailnav.analysis.margins import Margins, MarginSettings
 from sailnav.control.settings import ConstraintSettings
 from sailnav.model.yacht import YachtModel
 
-__all__ = ["controllability_margins", "enabled_families", "margin_settings"]
+__all__ = ["controllability_margins", "enabled_families", "margin_settings",
+           "surge_attainable"]
 
 _FORM = {"sign_locked": "signed", "squared": "squared", "abs": "abs"}
 _SURGE = {"applied": "default", "available": "available"}
@@ -41,3 +42,15 @@ def controllability_margins(model: YachtModel, c: ConstraintSettings) -> ca.Func
     """
     margins = Margins(model, margin_settings(c))
     return margins.all_function(enabled_families(c), normalized=True, sign_input=True)
+
+
+def surge_attainable(model: YachtModel, c: ConstraintSettings) -> ca.Function:
+    """``(x, u, w) -> m``: the thrust at the best sheet less the resistance (N).
+
+    The ``available`` surge form (:meth:`sailnav.analysis.margins.Margins.available_thrust`)
+    unnormalised, over ``c.surge_sheets`` sheets: ``m < 0`` where no sheet gives the boat
+    surge authority (the gate of ``surge_gate = "attainable"``). Only the rudder of ``u``
+    enters.
+    """
+    settings = margin_settings(c.model_copy(update={"surge_form": "available"}))
+    return Margins(model, settings).function("surge")

@@ -210,6 +210,19 @@ class NMPC:
         self.margin_fn = margin_fn
         self._margin_map = (margin_fn.map(self.settings.horizon + 1)
                             if margin_fn is not None else None)
+        self._surge_gate: ca.Function | None = None
+        """``surge_gate = "attainable"``: the surge margin at the best sheet, mapped over the
+        stages (see :meth:`_gate_surge`)."""
+        c = self.settings.constraints
+        if (c is not None and c.surge and c.surge_gate == "attainable"
+                and "surge" in self.families):
+            from sailnav.control.constraints import surge_attainable
+
+            gate_fn = surge_attainable(self.prediction_model, c).map(self.settings.horizon + 1)
+            if self.settings.jit:
+                gate_fn, _ = compiled_function(gate_fn)
+            self._surge_gate = gate_fn
+            self._surge_row = self.families.index("surge")
         self.ocp = build_ocp(self.prediction_model, self.settings, margin_fn)
         plugin, opts = solver_options(self.settings, self.ocp)
         library = None
@@ -426,6 +439,7 @@ class NMPC:
         t0 = time.perf_counter()
         sign = np.ones((2, st.horizon + 1))
         gate, suspended = None, False
+        n_gated = 0
         wind_h = x_meas = ref_meas = None
         try:
             x = np.asarray(x, dtype=float).ravel()
@@ -443,6 +457,8 @@ class NMPC:
             target = self.sign_schedule.lookahead(reference, t, ref)
             sign = self.sign_schedule.signs(x, ref, wind_h, target, self._pred)
             gate, suspended = self.sign_schedule.gates(sign, reference, t)
+            if self._surge_gate is not None:
+                n_gated = self._gate_surge(x, gate, wind_h)
             p = np.r_[z0, ref.ravel(), wind_h.ravel(), sign.T.ravel(), gate.T.ravel()]
             res = self._solve(z0, wind_h, p)
         except Exception as exc:  # a solver must never stop the closed loop
@@ -450,7 +466,8 @@ class NMPC:
         info = StepInfo(status=res.status, success=res.ok, iterations=res.iterations)
         info.extra.update(constraint_violation=float(res.violation), signs=sign,
                           cold_retry=res.retried, tack_suspended=suspended,
-                          soft_shortfall=res.shortfall, solver_time=res.solver_time)
+                          soft_shortfall=res.shortfall, solver_time=res.solver_time,
+                          surge_gated=n_gated)
         if self.pilot is not None:
             info.extra["tack_event"] = self.pilot.last_event
             info.extra["beating"] = self.pilot.active
@@ -463,6 +480,25 @@ class NMPC:
         self._u_prev = u
         info.solve_time = time.perf_counter() - t0
         return u, info
+
+    def _gate_surge(self, x: np.ndarray, gate: np.ndarray, wind_h: np.ndarray) -> int:
+        """Switch the surge rows off where no sheet gives surge authority; how many.
+
+        Stage ``k`` is judged at the previous plan's prediction for its time (the plan
+        shifted one stage, its last state held; the measured state at stage 0), with that
+        plan's inputs, or at the measured state and the last input without a plan.
+        """
+        n = self.settings.horizon
+        if self._pred is not None and self._plan_u is not None:
+            xs = np.vstack([x[None, :], self._pred[2:], self._pred[-1:]])
+            us = np.vstack([self._plan_u[1:], self._plan_u[-1:], self._plan_u[-1:]])
+        else:
+            xs = np.tile(x, (n + 1, 1))
+            us = np.tile(self._u_prev, (n + 1, 1))
+        ws = np.vstack([wind_h, wind_h[-1:]])
+        off = np.asarray(self._surge_gate(xs.T, us.T, ws.T)).ravel() < 0.0
+        gate[self._surge_row, off] = 0.0
+        return int(off.sum())
 
     def _adopt(self, res: SolveResult, info: StepInfo, sign: np.ndarray, gate: np.ndarray,
                wind_h: np.ndarray) -> np.ndarray:

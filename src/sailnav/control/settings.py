@@ -185,10 +185,20 @@ class ConstraintSettings(Strict):
         resistance, which forbids easing the sheet to slow down) or ``"available"`` (the
         thrust at the best sheet exceeds it: the boat can still accelerate, whatever it
         applies now; :meth:`sailnav.analysis.margins.Margins.available_thrust`).
+    surge_gate
+        When the surge rows apply. ``"always"`` (the paper's). ``"attainable"``: only at the
+        stages where the boat can still meet them, i.e. where the thrust at the best sheet
+        exceeds the resistance at the stage's predicted state and wind (the ``available``
+        form evaluated outside the solver, over the previous plan's predictions; at the
+        measured state on the first step). In a lull, or luffing head to wind, no input
+        restores surge authority: a row imposed there only buys slack, whose penalty bends
+        the path towards more thrust (in the light gusty wind of the robustness matrix the
+        surge row was violated for 46 of 60-75 s and the aware controller arrived 8-15 s
+        after the baseline). Gated rows are counted in ``info.extra["surge_gated"]``.
     surge_sheets
-        Sheets of the ``available`` form's maximum in the NMPC (the analysis uses 30, 3
-        deg of angle of attack apart; every sheet is another evaluation of the sail forces
-        in the NLP's derivatives, and 30 took minutes and 2.7 GB to compile).
+        Sheets of the ``available`` form's maximum in the NMPC and in the gate (the analysis
+        uses 30, 3 deg of angle of attack apart; every sheet is another evaluation of the
+        sail forces in the NLP's derivatives, and 30 took minutes and 2.7 GB to compile).
     scales
         Normalisation overrides per family (defaults: ``eps_v``, ``eps_r``, 1 m/s for roll,
         100 N for surge); each margin row is divided by its scale.
@@ -214,6 +224,7 @@ class ConstraintSettings(Strict):
     slack_l2: _upto(1e8) = 10.0
     resistance: Literal["table", "cubic"] = "table"
     surge_form: Literal["applied", "available"] = "applied"
+    surge_gate: Literal["always", "attainable"] = "always"
     surge_sheets: Annotated[int, Field(ge=2, le=50)] = 8
     scales: dict[Family, _upto(1e6, gt=True)] = Field(default_factory=dict)
     tacking: TackSettings = TackSettings()

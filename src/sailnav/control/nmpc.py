@@ -496,7 +496,8 @@ class NMPC:
             xs = np.tile(x, (n + 1, 1))
             us = np.tile(self._u_prev, (n + 1, 1))
         ws = np.vstack([wind_h, wind_h[-1:]])
-        off = np.asarray(self._surge_gate(xs.T, us.T, ws.T)).ravel() < 0.0
+        band = self.settings.constraints.surge_gate_margin
+        off = np.asarray(self._surge_gate(xs.T, us.T, ws.T)).ravel() < -band
         gate[self._surge_row, off] = 0.0
         return int(off.sum())
 

@@ -28,13 +28,14 @@ QPSOLS = ("piqp", "qrqp", "hpipm", "osqp")
 100+ ms), ``hpipm`` (Riccati interior point on the detected stage structure), ``osqp``
 (ADMM; slow to high accuracy)."""
 
-MAX_ITER = {"sqpmethod": 3, "rti": 10, "ipopt": 50, "fatrop": 50}
-"""Default iteration caps of a warm-started solve. ``sqpmethod``: 3. Its convexified Hessian
+MAX_ITER = {"sqpmethod": 2, "rti": 10, "ipopt": 50, "fatrop": 50}
+"""Default iteration caps of a warm-started solve. ``sqpmethod``: 2. Its convexified Hessian
 converges linearly (a factor ~0.7 per iteration from the shifted warm start, 4-40 iterations
 to ``tol_du``), but the first input hardly moves after the second iteration and the next
 step's warm start carries the iteration on: on the robustness matrix's cells 3 iterations
-give the same arrivals, closest approaches and zone times as 10 at 40-60 % of the solve time
-(``docs/nmpc.md``). The interior-point solvers take many cheap ones."""
+gave the same arrivals, closest approaches and zone times as 10 at 40-60 % of the solve
+time, and 2 the same as 3 at 75 % of it; 1 degraded a mission and added fallbacks
+(``docs/tuning.md``). The interior-point solvers take many cheap ones."""
 MAX_ITER_COLD = {"sqpmethod": 30, "rti": 30, "ipopt": 150, "fatrop": 150}
 """Default iteration caps of a solve from a cold start (the first step, the retry)."""
 
@@ -195,6 +196,10 @@ class ConstraintSettings(Strict):
         the path towards more thrust (in the light gusty wind of the robustness matrix the
         surge row was violated for 46 of 60-75 s and the aware controller arrived 8-15 s
         after the baseline). Gated rows are counted in ``info.extra["surge_gated"]``.
+    surge_gate_margin
+        How far (N) the thrust at the best sheet must fall short of the resistance before
+        ``"attainable"`` switches a surge row off: a dead band against a measured wind
+        whose noise moves the margin about 0 in light air.
     surge_sheets
         Sheets of the ``available`` form's maximum in the NMPC and in the gate (the analysis
         uses 30, 3 deg of angle of attack apart; every sheet is another evaluation of the
@@ -225,6 +230,7 @@ class ConstraintSettings(Strict):
     resistance: Literal["table", "cubic"] = "table"
     surge_form: Literal["applied", "available"] = "applied"
     surge_gate: Literal["always", "attainable"] = "always"
+    surge_gate_margin: _upto(1e5) = 0.0
     surge_sheets: Annotated[int, Field(ge=2, le=50)] = 8
     scales: dict[Family, _upto(1e6, gt=True)] = Field(default_factory=dict)
     tacking: TackSettings = TackSettings()

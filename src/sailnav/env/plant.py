@@ -24,7 +24,7 @@ import numpy as np
 from sailnav.model.yacht import YachtModel
 from sailnav.sim.simulate import Limits, Status
 
-__all__ = ["StepPlant", "interval_function"]
+__all__ = ["StepPlant", "first_violation", "interval_function", "within_limits"]
 
 _FUNCTIONS: dict[tuple[int, int, bool], tuple[YachtModel, ca.Function, str]] = {}
 
@@ -61,6 +61,24 @@ def interval_function(model: YachtModel, n_sub: int, compiled: bool = True
         fn, mode = compiled_function(fn)
     _FUNCTIONS[key] = (model, fn, mode)
     return fn, mode
+
+
+def within_limits(limits: Limits, xs: np.ndarray) -> np.ndarray:
+    """Per boat, whether every sub-step is within every limit (the fast path of the check).
+
+    ``xs`` is (n_boats, n_sub, 8). The conditions of
+    :meth:`sailnav.sim.simulate.Limits.check` on all sub-steps at once; where one fails,
+    :func:`first_violation` checks the sub-steps one by one with ``Limits.check`` itself,
+    which names the violation.
+    """
+    m = np.abs(xs).max(axis=1)  # NaN and inf propagate into the maxima
+    rate = np.rad2deg(np.maximum(m[:, 6], m[:, 7]))
+    heel = np.rad2deg(m[:, 2])
+    speed = np.hypot(xs[:, :, 4], xs[:, :, 5]).max(axis=1)
+    dist = np.hypot(xs[:, :, 0], xs[:, :, 1]).max(axis=1)
+    return np.isfinite(m).all(axis=1) & (rate <= limits.max_rate_deg_s) \
+        & (heel <= limits.max_heel_deg) & (speed <= limits.max_speed) \
+        & (dist <= limits.max_radius)
 
 
 class StepPlant:
@@ -123,22 +141,18 @@ class StepPlant:
         self.wind0 = w.reshape(n_steps, ns, 2)[:, 0, :].copy()
         self._forcing = np.hstack([w.reshape(n_steps, ns * 2), d.reshape(n_steps, ns * 4)])
 
-    def _within(self, xs: np.ndarray) -> bool:
-        """Whether every sub-step is within every limit (the fast path of the check).
+    @property
+    def forcing(self) -> np.ndarray:
+        """The bound episode's forcing, (n_steps, 6 x 3 n_sub), one row per interval.
 
-        The conditions of :meth:`sailnav.sim.simulate.Limits.check`, on all sub-steps at
-        once; when one fails the sub-steps are checked one by one by ``Limits.check``
-        itself, which names the violation.
+        The wind, then the wave force, at the interval's stage times, as the interval
+        function takes them.
         """
-        lim = self.limits
-        if not np.isfinite(xs).all():
-            return False
-        rate = np.rad2deg(np.abs(xs[:, 6:8]).max())
-        heel = np.rad2deg(np.abs(xs[:, 2]).max())
-        speed = np.hypot(xs[:, 4], xs[:, 5]).max()
-        dist = np.hypot(xs[:, 0], xs[:, 1]).max()
-        return bool(rate <= lim.max_rate_deg_s and heel <= lim.max_heel_deg
-                    and speed <= lim.max_speed and dist <= lim.max_radius)
+        return self._forcing
+
+    def _within(self, xs: np.ndarray) -> bool:
+        """Whether every sub-step is within every limit (the fast path of the check)."""
+        return bool(within_limits(self.limits, xs[None])[0])
 
     def advance(self, x: np.ndarray, u: np.ndarray, k: int
                 ) -> tuple[np.ndarray, Status | None, str, float]:
@@ -163,12 +177,29 @@ class StepPlant:
         xs = self._res.reshape(self.n_sub, nx)
         if self._within(xs):
             return xs[-1].copy(), None, "", (k + 1) * self.dt_control
-        t0 = k * self.dt_control
-        good = np.asarray(x, dtype=float)
-        for j in range(self.n_sub):
-            status, msg = self.limits.check(xs[j])
-            if status is not None:
-                return good.copy(), status, f"{msg} at t = {t0 + self.h * (j + 1):.4g} s", \
-                    t0 + self.h * j
-            good = xs[j]
-        return xs[-1].copy(), None, "", t0 + self.dt_control
+        return first_violation(self.limits, x, xs, k * self.dt_control, self.h,
+                               (k + 1) * self.dt_control)
+
+
+def first_violation(limits: Limits, x: np.ndarray, xs: np.ndarray, t0: float, h: float,
+                    t_end: float) -> tuple[np.ndarray, Status | None, str, float]:
+    """Check the sub-steps ``xs`` (n_sub x 8) of an interval from ``x`` at ``t0`` one by one.
+
+    ``h`` is the sub-step and ``t_end`` the interval's end (returned when no sub-step
+    violates a limit).
+
+    The slow path of :meth:`StepPlant.advance`, after the fast check failed: the first
+    sub-step that :meth:`~sailnav.sim.simulate.Limits.check` rejects ends the interval.
+
+    Returns
+    -------
+    x_next, status, message, t_stop
+        As :meth:`StepPlant.advance`.
+    """
+    good = np.asarray(x, dtype=float)
+    for j in range(len(xs)):
+        status, msg = limits.check(xs[j])
+        if status is not None:
+            return good.copy(), status, f"{msg} at t = {t0 + h * (j + 1):.4g} s", t0 + h * j
+        good = xs[j]
+    return xs[-1].copy(), None, "", t_end

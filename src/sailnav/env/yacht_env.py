@@ -184,6 +184,9 @@ class YachtEnv(gym.Env):
         self._forecast = sc.controller.kind != "los" and nm.wind == "forecast"
         self.nominal = cache.nominal_model(sc)
         self._compile = s.compile_plant and not sc.plant.perturb.is_random
+        self._perfect = sc.sensing.is_perfect
+        # the reference is read only by the observation's reference entries and the info
+        self._wants_reference = s.observe_reference or s.expert_info
         self._shaping = (MarginShaping(self.nominal, s.reward.margin_families)
                          if s.reward.margin > 0 else None)
         self._plant: StepPlant | None = None
@@ -211,10 +214,10 @@ class YachtEnv(gym.Env):
         self._plant.bind(env.wind, env.waves, self.n_steps + 1)
         self._wind = wind_sampler(env.wind)
         self._environment = env
-        self._perfect = sc.sensing.is_perfect
-        self._sensors = Sensors(sc.sensing, model, sensor_rng, self.dt,
-                                estimator_model=self.nominal if self.nominal is not model
-                                else None)
+        # perfect sensing hands over the truth: no instruments to build (none draws noise)
+        self._sensors = None if self._perfect else Sensors(
+            sc.sensing, model, sensor_rng, self.dt,
+            estimator_model=self.nominal if self.nominal is not model else None)
         self._legs = Legs(sc, env, self._horizon)
         self._meter = WindMeter(sc.measurement.wind_speed_noise,
                                 np.deg2rad(sc.measurement.wind_direction_noise_deg), noise_rng)
@@ -287,10 +290,11 @@ class YachtEnv(gym.Env):
             obs = self._sensors.observe(t, self._x, self._u, w_true)
             x_est, wind_est = obs.x_est, obs.wind_est
         w_meas = self._meter.measure(wind_est)
-        ref = self._legs.provider.at(t, x_est[:2], x_est[3], w_meas)
         full = self.settings.expert_info
-        times = t + self._ref_offsets if full else np.array([t])
-        ref_values = ref.sample(times)
+        if self._wants_reference:
+            ref = self._legs.provider.at(t, x_est[:2], x_est[3], w_meas)
+            times = t + self._ref_offsets if full else np.array([t])
+            ref_values = ref.sample(times)
         goal = self._legs.goal
         psi, wto = x_est[3], w_meas[1]
         vec = [goal[0] - x_est[0], goal[1] - x_est[1], x_est[2], math.sin(psi), math.cos(psi),

@@ -1,0 +1,272 @@
+"""The vector environments: the single environment's episodes, Gymnasium's vector semantics.
+
+The reference is ``gymnasium.vector.SyncVectorEnv`` of :class:`YachtEnv` (which passes
+Gymnasium's ``check_env``): the batched environment must give every boat the same states
+(bit for bit: the same compiled plant), observations, rewards, ends, infos and autoresets.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium")
+
+import sailnav.env  # noqa: E402, F401
+from gymnasium.vector import AutoresetMode, SyncVectorEnv  # noqa: E402
+
+from sailnav.env import YachtEnv  # noqa: E402
+from sailnav.env.vector import YachtVectorEnv  # noqa: E402
+from sailnav.env.vector_async import YachtAsyncVectorEnv  # noqa: E402
+from sailnav.errors import ConfigError  # noqa: E402
+from sailnav.study.commands import scenario_path  # noqa: E402
+from sailnav.study.scenario import load_scenario  # noqa: E402
+
+LEAN_KEYS = {"t", "seed", "leg", "distance", "status"}
+
+
+@pytest.fixture(scope="module")
+def short():
+    """The tacking case cut to 8 s (40 steps): random actions end episodes often."""
+    return load_scenario(scenario_path("tacking_deterministic")).with_changes(duration=8.0)
+
+
+@pytest.fixture(scope="module")
+def reach(short):
+    """A beam reach: wind from the East, the boat heads North to a goal 12 m ahead."""
+    return short.with_changes(
+        name="reach", duration=20.0, wind={"kind": "constant", "speed": 4.0, "from_deg": 90.0},
+        start={"x": 0.0, "y": 0.0, "heading_deg": 0.0, "speed": 2.3},
+        goal={"x": 12.0, "y": 0.0, "radius": 3.0, "on_arrival": "stop"})
+
+
+def _same_info(a: dict, b: dict) -> None:
+    assert set(a) == set(b)
+    for key in a:
+        if isinstance(a[key], dict):
+            _same_info(a[key], b[key])
+        elif key == "final_obs":
+            for x, y in zip(a[key], b[key], strict=True):
+                assert (x is None) == (y is None)
+                if x is not None:
+                    np.testing.assert_allclose(x, y, rtol=1e-6, atol=1e-6)
+        elif a[key].dtype == object:
+            assert list(a[key]) == list(b[key]), key
+        else:
+            np.testing.assert_allclose(a[key], b[key], rtol=1e-12, atol=1e-12, err_msg=key)
+
+
+def _compare(vec, sync, actions, seed):
+    """Step both with the same actions; states equal bit for bit, the rest to rounding."""
+    o1, i1 = vec.reset(seed=seed)
+    o2, i2 = sync.reset(seed=seed)
+    np.testing.assert_array_equal(o1, o2)
+    _same_info(i1, i2)
+    ends = 0
+    for a in actions:
+        r1, r2 = vec.step(a), sync.step(a)
+        np.testing.assert_array_equal(vec.states, [e.state for e in sync.envs])
+        np.testing.assert_allclose(r1[0], r2[0], rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(r1[1], r2[1], rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(r1[2], r2[2])
+        np.testing.assert_array_equal(r1[3], r2[3])
+        _same_info(r1[4], r2[4])
+        ends += int(np.sum(r1[2] | r1[3]))
+    return ends
+
+
+def _pair(sc, n, mode="NextStep", **kw):
+    vec = YachtVectorEnv(n, sc, autoreset_mode=mode, **kw)
+    sync = SyncVectorEnv([lambda: YachtEnv(sc, **{"expert_info": False, **kw})
+                          for _ in range(n)], autoreset_mode=AutoresetMode(mode))
+    return vec, sync
+
+
+# ------------------------------------------------------------------ the single env's episodes
+@pytest.mark.parametrize("mode", ["NextStep", "SameStep"])
+@pytest.mark.parametrize("kw", [{}, {"expert_info": True, "observe_reference": True},
+                                {"action": "discrete", "reward": {"margin": 1.0}}])
+def test_batched_boats_sail_the_single_envs_episodes(short, mode, kw):
+    vec, sync = _pair(short, 3, mode, **kw)
+    rng = np.random.default_rng(0)
+    if kw.get("action") == "discrete":
+        actions = rng.integers(0, 25, (130, 3))
+    else:
+        actions = rng.uniform(-1.2, 1.2, (130, 3, 2)).astype(np.float32)
+    ends = _compare(vec, sync, actions, seed=11)
+    assert ends >= 6  # 40-step episodes: every boat was autoreset at least twice
+
+
+@pytest.mark.parametrize("changes", [
+    {"sensing": {"preset": "realistic"}},
+    {"plant": {"perturb": {"mass": {"dist": "uniform", "half_width": 0.1}}}},
+    {"measurement": {"wind_speed_noise": 0.3, "wind_direction_noise_deg": 5.0}},
+    {"wind": {"kind": "sde", "speed": 4.0, "from_deg": 0.0, "drift": 0.0, "sigma": 0.03},
+     "waves": {"fractions": [0.1, 0.1, 1.0, 1.0]}},
+], ids=["realistic-sensing", "random-plant", "measurement-noise", "random-wind-waves"])
+def test_per_boat_parts_follow_the_single_env(short, changes):
+    sc = short.with_changes(**changes)
+    vec, sync = _pair(sc, 2)
+    actions = np.random.default_rng(1).uniform(-1, 1, (60, 2, 2)).astype(np.float32)
+    assert _compare(vec, sync, actions, seed=[5, 6]) >= 2
+
+
+def test_a_mission_replans_at_each_waypoint_as_the_single_env(reach):
+    mission = reach.with_changes(
+        mission={"waypoints": [{"x": 8.0, "y": 0.0, "radius": 3.0},
+                               {"x": 16.0, "y": 0.0, "radius": 3.0}]},
+        goal={"x": 16.0, "y": 0.0, "radius": 3.0, "on_arrival": "stop"},
+        planner={"r_max": 60.0})
+    vec, sync = _pair(mission, 2)
+    actions = np.tile(np.array([0.0, -0.2], dtype=np.float32), (60, 2, 1))
+    _compare(vec, sync, actions, seed=0)
+    vec.reset(seed=0)
+    infos = [vec.step(a)[4] for a in actions[:40]]
+    legs = [int(i["leg"][0]) for i in infos]
+    assert legs[0] == 0 and 1 in legs  # the first mark reached, the second leg sailed
+    assert "arrived" in [i["status"][0] for i in infos]
+
+
+def test_seedless_resets_draw_from_each_boats_generator(short):
+    vec, sync = _pair(short, 2)
+    actions = np.random.default_rng(2).uniform(-1, 1, (90, 2, 2)).astype(np.float32)
+    _compare(vec, sync, actions[:50], seed=21)
+    o1, i1 = vec.reset()  # the runs' seeds from the generators the seeded reset seeded
+    o2, i2 = sync.reset()
+    np.testing.assert_array_equal(o1, o2)
+    _same_info(i1, i2)
+    assert set(i1["seed"]) & {21, 22} == set()
+    vec.reset(seed=3)
+    seeds = {int(s) for a in actions for s in vec.step(a)[4]["seed"]}
+    assert {3, 4} < seeds  # the autoresets drew new runs' seeds
+
+
+# ------------------------------------------------------------------ Gymnasium's vector API
+def test_spaces_shapes_and_dtypes(short):
+    vec = YachtVectorEnv(4, short)
+    single = YachtEnv(short)
+    assert vec.single_observation_space == single.observation_space
+    assert vec.single_action_space == single.action_space
+    assert vec.observation_space == gym.vector.utils.batch_space(single.observation_space, 4)
+    assert vec.action_space.shape == (4, 2)
+    obs, info = vec.reset(seed=0)
+    assert obs.dtype == np.float32 and obs.shape == (4, 12) and obs in vec.observation_space
+    assert set(info) == LEAN_KEYS | {"_" + k for k in LEAN_KEYS}
+    obs, rew, term, trunc, info = vec.step(vec.action_space.sample())
+    assert obs in vec.observation_space
+    assert (rew.dtype, term.dtype, trunc.dtype) == (np.float64, np.bool_, np.bool_)
+    assert rew.shape == term.shape == trunc.shape == (4,)
+    assert info["t"] == pytest.approx([0.2] * 4) and info["_t"].all()
+    assert list(info["seed"]) == [0, 1, 2, 3]
+    disc = YachtVectorEnv(3, short, action="discrete")
+    assert disc.action_space == gym.spaces.MultiDiscrete([25, 25, 25])
+
+
+def test_next_step_autoreset_ignores_the_action_and_starts_a_new_run(short):
+    vec = YachtVectorEnv(2, short.with_changes(duration=1.0))  # 5 steps
+    obs0, _ = vec.reset(seed=[7, 8])
+    for _ in range(5):
+        _, _, term, trunc, info = vec.step(np.zeros((2, 2), dtype=np.float32))
+    assert trunc.all() and not term.any() and list(info["status"]) == ["completed"] * 2
+    obs, rew, term, trunc, info = vec.step(np.ones((2, 2), dtype=np.float32))
+    assert (rew == 0.0).all() and not (term | trunc).any()
+    assert list(info["t"]) == [0.0, 0.0] and list(info["status"]) == ["running"] * 2
+    assert set(info["seed"]) & {7, 8} == set()  # new runs, drawn from the boats' generators
+    assert obs[:, 0] == pytest.approx(obs0[:, 0])  # back at the start: the goal 60 m North
+
+
+def test_disabled_autoreset_needs_a_masked_reset(short):
+    vec = YachtVectorEnv(2, short.with_changes(duration=1.0), autoreset_mode="Disabled")
+    vec.reset(seed=[1, 2])
+    for _ in range(5):
+        vec.step(np.zeros((2, 2), dtype=np.float32))
+    with pytest.raises(RuntimeError, match="reset"):
+        vec.step(np.zeros((2, 2), dtype=np.float32))
+    obs, info = vec.reset(seed=[9, 9], options={"reset_mask": np.array([True, False])})
+    assert list(info["_seed"]) == [True, False] and info["seed"][0] == 9
+    with pytest.raises(RuntimeError, match=r"\[1\]"):
+        vec.step(np.zeros((2, 2), dtype=np.float32))
+    vec.reset(options={"reset_mask": np.array([False, True])})
+    assert vec.step(np.zeros((2, 2), dtype=np.float32))[4]["t"] == pytest.approx([0.2, 0.2])
+
+
+def test_make_vec_uses_the_batched_env_by_default():
+    vec = gym.make_vec("sailnav/Yacht-v0", num_envs=3, scenario="tacking_deterministic")
+    assert isinstance(vec.unwrapped, YachtVectorEnv)
+    assert vec.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
+    disc = gym.make_vec("sailnav/YachtDiscrete-v0", num_envs=2,
+                        scenario="tacking_deterministic")
+    assert disc.action_space == gym.spaces.MultiDiscrete([25, 25])
+    sync = gym.make_vec("sailnav/Yacht-v0", num_envs=2, vectorization_mode="sync",
+                        scenario="tacking_deterministic")
+    assert isinstance(sync, SyncVectorEnv)
+
+
+# ------------------------------------------------------------------ ends, per boat
+def test_arrival_and_capsize_end_their_boats_only(reach):
+    sc = reach.with_changes(sim={"max_heel_deg": 4.0})
+    vec = YachtVectorEnv(3, sc, reward={"arrival": 50.0, "capsize": 77.0, "time": 0.0,
+                                        "progress": 0.0})
+    vec.reset(seed=0)
+    # boat 0 reaches the goal heeling 3 deg at most; boat 1 sheets hard in and heels past
+    # 4 deg; boat 2, hard-over rudder and the sheet eased, turns away and sails on
+    a = np.array([[0.0, -0.2], [0.0, -1.0], [1.0, 1.0]], dtype=np.float32)
+    seen: dict[int, tuple[str, float]] = {}
+    for _ in range(100):
+        _, rew, term, trunc, info = vec.step(a)
+        for i in np.flatnonzero(term | trunc):
+            seen.setdefault(int(i), (info["status"][i], float(rew[i])))
+        if 0 in seen and 1 in seen:
+            break
+    assert seen[0] == ("arrived", 50.0)
+    assert seen[1] == ("capsized", -77.0)
+    assert 2 not in seen
+
+
+# ------------------------------------------------------------------ the worker processes
+@pytest.mark.parametrize("mode", ["NextStep", "SameStep"])
+def test_worker_batches_sail_what_one_batched_env_sails(short, mode):
+    one = YachtVectorEnv(5, short, autoreset_mode=mode)
+    split = YachtAsyncVectorEnv(5, short, workers=2, autoreset_mode=mode)
+    try:
+        assert split.observation_space == one.observation_space
+        o1, i1 = one.reset(seed=4)
+        o2, i2 = split.reset(seed=4)
+        np.testing.assert_array_equal(o1, o2)
+        _same_info(i1, i2)
+        for a in np.random.default_rng(3).uniform(-1, 1, (90, 5, 2)).astype(np.float32):
+            r1, r2 = one.step(a), split.step(a)
+            for x, y in zip(r1[:4], r2[:4], strict=True):
+                np.testing.assert_array_equal(x, y)
+            _same_info(r1[4], r2[4])
+    finally:
+        split.close()
+
+
+# ------------------------------------------------------------------ bad input
+@pytest.mark.parametrize(("kwargs", "key"), [
+    ({"num_envs": 0}, "num_envs"), ({"num_envs": 2.5}, "num_envs"),
+    ({"autoreset_mode": "Later"}, "autoreset_mode"), ({"render_mode": "rgb_array"},
+                                                      "render_mode"),
+    ({"rudder_levels": 1}, "rudder_levels"),
+])
+def test_bad_arguments_name_the_key(kwargs, key):
+    kwargs = {"num_envs": 2, "scenario": "tacking_deterministic", **kwargs}
+    with pytest.raises(ConfigError) as err:
+        YachtVectorEnv(**kwargs)
+    assert err.value.key.startswith(key) and "sailnav/Yacht-v0" in str(err.value)
+
+
+def test_bad_worker_count_names_the_key():
+    with pytest.raises(ConfigError) as err:
+        YachtAsyncVectorEnv(2, "tacking_deterministic", workers=3)
+    assert err.value.key == "workers"
+
+
+def test_seed_count_must_match():
+    vec = YachtVectorEnv(2, "tacking_deterministic")
+    with pytest.raises(ValueError, match="one per boat"):
+        vec.reset(seed=[1, 2, 3])
+    assert math.isfinite(vec.reset(seed=[1, None])[1]["distance"][1])

@@ -1,24 +1,49 @@
-"""Speed of the Gymnasium environment against its targets.
+"""Speed of the Gymnasium environment and its vector environments against the targets.
 
-Targets: a single env >= 3000 steps/s (0.2 s control step, plant RK4 at 0.05 s), random
-actions, resets included; a vector of 2 async envs >= 1.6 x one env (on a 2-core machine).
-Also reported: the plant's step alone, the synchronous vector, the NMPC expert's step.
+Targets (issue 15): a single env >= 3000 steps/s (0.2 s control step, plant RK4 at 0.05 s),
+random actions, resets included; a vector of 2 async envs >= 1.6 x one env on this
+2-core machine. Figures are env-steps per second (boat-steps: a vector step of n boats
+counts n), random actions, autoresets included. "x one env" divides by the single env
+with the same settings (the lean info, as the vector environments use by default).
+
+Reported: the single env (default and lean info), the plant's step alone, gymnasium's
+``SyncVectorEnv(2)`` and ``AsyncVectorEnv(2)`` (its options with ``--explore``), the batched
+``YachtVectorEnv`` (one process) and ``YachtAsyncVectorEnv`` (2 worker processes, a batch
+each) for 2, 8 and 32 boats, and the NMPC expert's step. The load average is printed with
+each scenario: the machine is shared, and the multi-process figures depend on idle cores;
+each vector figure is a median of rounds, each round divided by the single env measured
+just before and after it.
+
+``--profile`` prints where ``AsyncVectorEnv(2)``'s step goes instead: the env's step, the
+pickling of its result, gymnasium's info merging, the shared-memory copies, the step of an
+``AsyncVectorEnv`` of envs that do nothing, and the time inside the workers' ``step``.
+
+Usage: ``python benchmarks/bench_env.py [--explore] [--quick] [--no-expert] [--profile]``
 """
 
+from __future__ import annotations
+
+import argparse
+import os
 import time
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv
 
 import sailnav.env  # noqa: F401  (registers sailnav/Yacht-v0)
 from sailnav.env import NMPCExpert
+from sailnav.env.vector import YachtVectorEnv
+from sailnav.env.vector_async import YachtAsyncVectorEnv
 
 SCENARIOS = ("tacking_deterministic", "tacking_stochastic_waves")
+BOATS = (2, 8, 32)
+LEAN = {"expert_info": False}
 
 
 def single_rate(scenario, n=6000, **kw):
+    """Steps/s of one env (random actions, resets included) and the plant's step (us)."""
     env = gym.make("sailnav/Yacht-v0", scenario=scenario, **kw)
-    env.reset(seed=0)
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
     env.reset(seed=1)
@@ -38,50 +63,241 @@ def single_rate(scenario, n=6000, **kw):
     return rate, plant_us, plant.mode
 
 
-def vector_rate(scenario, mode, n=3000, **kw):
-    vec = gym.make_vec("sailnav/Yacht-v0", num_envs=2, vectorization_mode=mode,
-                       scenario=scenario, **kw)
-    vec.reset(seed=[1, 2])
-    actions = np.random.default_rng(0).uniform(-1, 1, (n, 2, 2)).astype(np.float32)
-    for a in actions[:200]:  # warm-up
-        vec.step(a)
-    t0 = time.perf_counter()
-    for a in actions:
-        vec.step(a)
-    rate = 2 * n / (time.perf_counter() - t0)
-    vec.close()
-    return rate
+def vector_rate(vec, n_boat_steps=6000, warmup=20):
+    """Boat-steps/s of a vector env under random actions (its autoreset included)."""
+    try:
+        vec.reset(seed=1)
+        n = max(n_boat_steps // vec.num_envs, 100)
+        shape = (n + warmup, *vec.action_space.shape)
+        actions = np.random.default_rng(0).uniform(-1, 1, shape).astype(np.float32)
+        for a in actions[:warmup]:
+            vec.step(a)
+        t0 = time.perf_counter()
+        for a in actions[warmup:]:
+            vec.step(a)
+        return vec.num_envs * n / (time.perf_counter() - t0)
+    finally:
+        vec.close()
+
+
+def gym_vector(scenario, kind, vector_kwargs=None, **kw):
+    fns = [lambda: gym.make("sailnav/Yacht-v0", scenario=scenario, **kw) for _ in range(2)]
+    cls = SyncVectorEnv if kind == "sync" else AsyncVectorEnv
+    return cls(fns, **(vector_kwargs or {}))
+
+
+GYM_ASYNC_OPTIONS = [
+    ("default (shared memory, platform start method)", {}, {}),
+    ("shared_memory=False", {"shared_memory": False}, {}),
+    ("context=fork", {"context": "fork"}, {}),
+    ("context=forkserver", {"context": "forkserver"}, {}),
+    ("context=spawn", {"context": "spawn"}, {}),
+    ("context=fork, copy=False", {"context": "fork", "copy": False}, {}),
+    ("context=fork, autoreset SameStep", {"context": "fork",
+                                          "autoreset_mode": AutoresetMode.SAME_STEP}, {}),
+    ("context=fork, full info", {"context": "fork"}, {"expert_info": True}),
+]
+BEST_GYM_ASYNC = {"shared_memory": True, "context": "fork"}
 
 
 def expert_step(scenario, n=100):
     env = gym.make("sailnav/Yacht-v0", scenario=scenario)
     expert = NMPCExpert.from_env(env)
     obs, info = env.reset(seed=1)
-    times, total = [], 0.0
+    times = []
     for _ in range(n):
         t0 = time.perf_counter()
         a = expert(obs, info)
         times.append(time.perf_counter() - t0)
-        obs, r, term, trunc, info = env.step(a)
-        total += r
+        obs, _, term, trunc, info = env.step(a)
         if term or trunc:
             break
     return float(np.median(times)) * 1e3, float(np.percentile(times, 95)) * 1e3
 
 
+def _load():
+    return "load average " + ", ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def paired(sc, make, n, rounds):
+    """Median rate of a vector env and its median ratio to the single env around it.
+
+    Each round measures the single env (lean info), the vector env, and the single env
+    again; the ratio is the vector's rate over the mean of the two single-env rates, so a
+    change of the machine's load between rounds does not bias it.
+    """
+    rates, ratios = [], []
+    for _ in range(rounds):
+        before = single_rate(sc, n, **LEAN)[0]
+        rate = vector_rate(make(), n)
+        after = single_rate(sc, n, **LEAN)[0]
+        rates.append(rate)
+        ratios.append(rate / (0.5 * (before + after)))
+    return float(np.median(rates)), float(np.median(ratios)), float(min(ratios)), \
+        float(max(ratios))
+
+
+def _line(label, figures, target=None):
+    rate, ratio, lo, hi = figures
+    mark = ""
+    if target is not None:
+        mark = f" (target >= {target}) [{'ok' if ratio >= target else 'MISSED'}]"
+    print(f"  {label}: {rate:,.0f} steps/s = {ratio:.2f} x one env [{lo:.2f}-{hi:.2f}]{mark}",
+          flush=True)
+
+
+def scenario_report(sc, explore, n, rounds):
+    print(f"== {sc} ({_load()})", flush=True)
+    full, plant_us, mode = single_rate(sc, n)
+    lean, _, _ = single_rate(sc, n, **LEAN)
+    print(f"  single env: {full:,.0f} steps/s (target >= 3000) "
+          f"[{'ok' if full >= 3000 else 'MISSED'}]; lean info {lean:,.0f} steps/s; "
+          f"plant step {plant_us:.1f} us ({mode})", flush=True)
+    print(f"  vector envs, boat-steps/s, median of {rounds} rounds, x the lean single env "
+          "measured around each [range of the rounds]:", flush=True)
+    _line("gymnasium SyncVectorEnv(2)",
+          paired(sc, lambda: gym_vector(sc, "sync", **LEAN), n, rounds))
+    options = GYM_ASYNC_OPTIONS if explore else [
+        (", ".join(f"{k}={v}" for k, v in BEST_GYM_ASYNC.items()), BEST_GYM_ASYNC, {})]
+    for label, vkw, extra in options:
+        kw = {**LEAN, **extra}
+        _line(f"gymnasium AsyncVectorEnv(2), {label}",
+              paired(sc, lambda vkw=vkw, kw=kw: gym_vector(sc, "async", vkw, **kw), n,
+                     rounds), 1.6)
+    for b in BOATS:
+        _line(f"YachtVectorEnv({b}), 1 process",
+              paired(sc, lambda b=b: YachtVectorEnv(b, sc), n, rounds),
+              1.6 if b == 2 else None)
+    for b in BOATS:
+        _line(f"YachtAsyncVectorEnv({b}), 2 processes",
+              paired(sc, lambda b=b: YachtAsyncVectorEnv(b, sc, workers=2), n, rounds),
+              1.6 if b == 2 else None)
+    print(f"  ({_load()})", flush=True)
+
+
+class _Timed(gym.Wrapper):
+    """Accumulates the time spent in the wrapped env's ``step`` (read in the worker)."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self.step_seconds, self.steps = 0.0, 0
+
+    def step(self, action):
+        t0 = time.perf_counter()
+        out = self.env.step(action)
+        self.step_seconds += time.perf_counter() - t0
+        self.steps += 1
+        return out
+
+    def timing(self):
+        return self.step_seconds, self.steps
+
+
+class _Empty(gym.Env):
+    """An env that does nothing: AsyncVectorEnv's own cost per step, with a lean info."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (12,), np.float32)
+    action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(12, np.float32), {"t": 0.0, "seed": 0, "leg": 0, "distance": 1.0,
+                                          "status": "running"}
+
+    def step(self, action):
+        return np.zeros(12, np.float32), 0.0, False, False, {
+            "t": 0.0, "seed": 0, "leg": 0, "distance": 1.0, "status": "running"}
+
+
+def _per_call(fn, n=20000):
+    t0 = time.perf_counter()
+    for _ in range(n):
+        fn()
+    return (time.perf_counter() - t0) / n * 1e6
+
+
+def _async_step_us(fns, timed=False, n=2000):
+    vec = AsyncVectorEnv(fns)
+    try:
+        vec.reset(seed=1)
+        a = np.zeros((2, 2), np.float32)
+        for _ in range(50):
+            vec.step(a)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            vec.step(a)
+        per_step = (time.perf_counter() - t0) / n * 1e6
+        inside = [s / max(k, 1) * 1e6 for s, k in vec.call("timing")] if timed \
+            else [0.0, 0.0]
+        return per_step, inside
+    finally:
+        vec.close()
+
+
+def profile(sc):
+    """Where the time of AsyncVectorEnv(2)'s step goes (printed, in us per step)."""
+    import pickle
+
+    from gymnasium.vector.utils import (
+        create_shared_memory,
+        read_from_shared_memory,
+        write_to_shared_memory,
+    )
+
+    print(f"== where AsyncVectorEnv(2)'s step goes, {sc} ({_load()})", flush=True)
+    for kw in (LEAN, {}):
+        env = gym.make("sailnav/Yacht-v0", scenario=sc, **kw)
+        env.reset(seed=1)
+        a = np.zeros(2, np.float32)
+        result = env.step(a)
+        label = "lean info" if kw else "full info"
+        step_us = 1e6 / single_rate(sc, 3000, **kw)[0]
+        pick = _per_call(lambda result=result: pickle.loads(pickle.dumps(result)), 5000)
+        vec = SyncVectorEnv([lambda kw=kw: gym.make("sailnav/Yacht-v0", scenario=sc, **kw)])
+        info = result[4]
+        merge = _per_call(lambda vec=vec, info=info: vec._add_info(
+            vec._add_info({}, info, 0), info, 0), 5000)
+        vec.close()
+        print(f"  {label}: env step {step_us:.0f} us (resets included); pickling the step's "
+              f"result there and back {pick:.1f} us; merging 2 infos (_add_info) "
+              f"{merge:.1f} us", flush=True)
+    space = gym.spaces.Box(-1.0, 1.0, (12,), np.float32)
+    shm = create_shared_memory(space, n=2)
+    obs = np.zeros(12, np.float32)
+    sh = _per_call(lambda: (write_to_shared_memory(space, 0, obs, shm),
+                            read_from_shared_memory(space, shm, n=2)))
+    print(f"  shared-memory observation write and read: {sh:.1f} us", flush=True)
+    empty, _ = _async_step_us([_Empty, _Empty])
+    print(f"  AsyncVectorEnv(2) of an env that does nothing: {empty:.0f} us per step "
+          "(pipes, wake-ups, its own bookkeeping)", flush=True)
+    for kw in (LEAN, {}):
+        fns = [lambda kw=kw: _Timed(gym.make("sailnav/Yacht-v0", scenario=sc, **kw))
+               for _ in range(2)]
+        total, inside = _async_step_us(fns, timed=True)
+        print(f"  AsyncVectorEnv(2), {'lean' if kw else 'full'} info: {total:.0f} us per "
+              f"step; inside the workers' env.step {inside[0]:.0f} and {inside[1]:.0f} us",
+              flush=True)
+
+
 def main():
-    for sc, kw in [(s, {}) for s in SCENARIOS] + [(SCENARIOS[0], {"expert_info": False})]:
-        rate, plant_us, mode = single_rate(sc, **kw)
-        print(f"== {sc} {kw or ''}")
-        print(f"  single env: {rate:,.0f} steps/s (target >= 3000) "
-              f"[{'ok' if rate >= 3000 else 'MISSED'}]; plant step {plant_us:.1f} us ({mode})")
-        sync = vector_rate(sc, "sync", **kw)
-        asyn = vector_rate(sc, "async", **kw)
-        print(f"  2 envs, sync: {sync:,.0f} steps/s ({sync / rate:.2f} x one env)")
-        print(f"  2 envs, async: {asyn:,.0f} steps/s ({asyn / rate:.2f} x one env, target "
-              f">= 1.6) [{'ok' if asyn >= 1.6 * rate else 'MISSED'}]")
-    med, p95 = expert_step(SCENARIOS[0])
-    print(f"== NMPC expert ({SCENARIOS[0]}): median {med:.1f} ms, p95 {p95:.1f} ms per step")
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--explore", action="store_true",
+                    help="every AsyncVectorEnv option, not only the best")
+    ap.add_argument("--quick", action="store_true", help="fewer steps per figure")
+    ap.add_argument("--no-expert", action="store_true", help="skip the NMPC expert's step")
+    ap.add_argument("--profile", action="store_true",
+                    help="only the breakdown of AsyncVectorEnv(2)'s step")
+    args = ap.parse_args()
+    if args.profile:
+        profile(SCENARIOS[0])
+        return
+    n, rounds = (2000, 1) if args.quick else (4000, 3)
+    for sc in SCENARIOS:
+        scenario_report(sc, args.explore, n, rounds)
+    if not args.no_expert:
+        med, p95 = expert_step(SCENARIOS[0])
+        print(f"== NMPC expert ({SCENARIOS[0]}): median {med:.1f} ms, p95 {p95:.1f} ms "
+              "per step")
 
 
 if __name__ == "__main__":

@@ -14,9 +14,9 @@ import pytest
 
 gym = pytest.importorskip("gymnasium")
 
-import sailnav.env  # noqa: E402, F401
 from gymnasium.vector import AutoresetMode, SyncVectorEnv  # noqa: E402
 
+import sailnav.env  # noqa: E402, F401
 from sailnav.env import YachtEnv  # noqa: E402
 from sailnav.env.vector import YachtVectorEnv  # noqa: E402
 from sailnav.env.vector_async import YachtAsyncVectorEnv  # noqa: E402

@@ -10,6 +10,10 @@ Importing this package registers ``sailnav/Yacht-v0`` (and ``sailnav/YachtDiscre
     obs, info = env.reset(seed=1)
     obs, reward, terminated, truncated, info = env.step(expert(obs, info))
 
+``gymnasium.make_vec("sailnav/Yacht-v0", num_envs=n, scenario=...)`` gives
+:class:`YachtVectorEnv` (the boats stepped together in one process);
+:class:`YachtAsyncVectorEnv` splits them over worker processes.
+
 Needs the ``[gym]`` extra (``gymnasium``). See ``docs/env.md``.
 """
 
@@ -17,9 +21,12 @@ from sailnav.env.expert import NMPCExpert
 from sailnav.env.registration import DISCRETE_ID, ENV_ID, register
 from sailnav.env.reward import RewardSpec
 from sailnav.env.spaces import OBS_NAMES, REFERENCE_OBS_NAMES, ActionMap
+from sailnav.env.vector import YachtVectorEnv
+from sailnav.env.vector_async import YachtAsyncVectorEnv
 from sailnav.env.yacht_env import EnvSettings, YachtEnv
 
 register()
 
 __all__ = ["DISCRETE_ID", "ENV_ID", "OBS_NAMES", "REFERENCE_OBS_NAMES", "ActionMap",
-           "EnvSettings", "NMPCExpert", "RewardSpec", "YachtEnv", "register"]
+           "EnvSettings", "NMPCExpert", "RewardSpec", "YachtAsyncVectorEnv", "YachtEnv",
+           "YachtVectorEnv", "register"]

@@ -110,9 +110,11 @@ class YachtVectorEnv(VectorEnv):
         self._levels = acts.levels
         self._u_scale = np.array([acts.delta_r_max, 0.5 * (acts.sheet_max - acts.sheet_min)])
         self._sheet_min = acts.sheet_min
+        self._u_offset = np.array([0.0, 1.0])
         self._obs_low, self._obs_high = first._obs_low, first._obs_high
         self._sd = np.array([sc.measurement.wind_speed_noise,
                              np.deg2rad(sc.measurement.wind_direction_noise_deg)])
+        self._domain_radius = first.domain_radius
         self._fast_obs = (sc.sensing.is_perfect and not self.settings.observe_reference
                           and not self.settings.expert_info)
         self._batch: BatchPlant | None = None
@@ -254,14 +256,17 @@ class YachtVectorEnv(VectorEnv):
 
     def _inputs(self, actions: Any, rows: np.ndarray) -> np.ndarray:
         """The boats' inputs ``[delta_r, delta_s_bar]`` (rad), as ``ActionMap`` maps one."""
+        n = self.num_envs
         if self._discrete:
-            a = self._levels[np.asarray(actions).astype(np.int64).reshape(self.num_envs)[rows]]
+            a = self._levels[np.asarray(actions).astype(np.int64).reshape(n)]
         else:
-            a = np.clip(np.asarray(actions, dtype=float).reshape(self.num_envs, 2)[rows],
-                        -1.0, 1.0)
-        u = np.empty_like(a)
-        u[:, 0] = a[:, 0] * self._u_scale[0]
-        u[:, 1] = self._sheet_min + (a[:, 1] + 1.0) * self._u_scale[1]
+            a = np.asarray(actions, dtype=float).reshape(n, 2)
+            a = np.minimum(np.maximum(a, -1.0), 1.0)  # np.clip's values, fewer calls
+        if rows.size != n:
+            a = a[rows]
+        # rudder a0 delta_r_max; sheet lo + (a1 + 1) (hi - lo) / 2, as ActionMap.to_inputs
+        u = (a + self._u_offset) * self._u_scale
+        u[:, 1] += self._sheet_min
         return u
 
     def _advance(self, rows: np.ndarray, u: np.ndarray, rewards: np.ndarray,
@@ -270,7 +275,7 @@ class YachtVectorEnv(VectorEnv):
         w = self.settings.reward
         sel = slice(None) if rows.size == self.num_envs else rows
         k = self._k[sel]
-        goal = self._goal[sel].copy()
+        goal = self._goal[sel]
         if self._batch is not None:
             x, stops = self._batch_advance(rows, u, k)
         else:
@@ -283,32 +288,34 @@ class YachtVectorEnv(VectorEnv):
         self._x[sel], self._u[sel] = x, u
         k = k + 1
         self._k[sel] = k
-        r = w.progress * (self._dist[sel] - np.hypot(x[:, 0] - goal[:, 0],
-                                                      x[:, 1] - goal[:, 1])) - w.time * self.dt
+        # distance to the goal of the leg sailed at the start of the step
+        dist = np.hypot(x[:, 0] - goal[:, 0], x[:, 1] - goal[:, 1])
+        r = w.progress * (self._dist[sel] - dist) - w.time * self.dt
         term = np.zeros(rows.size, dtype=bool)
-        failed = np.zeros(rows.size, dtype=bool)
         for j, status, _msg, _t in stops:
-            term[j] = failed[j] = True
+            term[j] = True
             self._status[rows[j]] = status.value
             r[j] -= w.capsize if status is Status.CAPSIZED else w.left_domain
         # arrival: only a boat inside its goal's circle can arrive (Legs.arrive decides)
-        near = ~failed & (np.hypot(x[:, 0] - goal[:, 0], x[:, 1] - goal[:, 1])
-                          <= self._radius[sel])
-        for j in np.flatnonzero(near):
-            i = int(rows[j])
-            env = self.envs[i]
-            arrival = env._legs.arrive(float(k[j]) * self.dt, x[j],
-                                       lambda tt, env=env: env._wind(np.atleast_1d(tt))[0])
-            if arrival is not None:
-                r[j] += w.arrival
-            if arrival in ("stop", "continue"):
-                term[j] = True
-                self._status[i] = Status.ARRIVED.value
-            self._sync_leg(i)
-        goal = self._goal[sel]
-        dist = np.hypot(x[:, 0] - goal[:, 0], x[:, 1] - goal[:, 1])
-        left = ~term & (dist > self.envs[0].domain_radius)
+        near = dist <= self._radius[sel]
+        if near.any():
+            for j in np.flatnonzero(near & ~term):
+                i = int(rows[j])
+                env = self.envs[i]
+                leg = env._legs.index
+                arrival = env._legs.arrive(float(k[j]) * self.dt, x[j],
+                                           lambda tt, env=env: env._wind(np.atleast_1d(tt))[0])
+                if arrival is not None:
+                    r[j] += w.arrival
+                if arrival in ("stop", "continue"):
+                    term[j] = True
+                    self._status[i] = Status.ARRIVED.value
+                if env._legs.index != leg:  # on to the next leg: its goal from now on
+                    self._sync_leg(i)
+                    dist[j] = np.hypot(x[j, 0] - self._goal[i, 0], x[j, 1] - self._goal[i, 1])
+        left = dist > self._domain_radius
         if left.any():
+            left &= ~term
             term |= left
             self._status[rows[left]] = Status.LEFT_DOMAIN.value
             r[left] -= w.left_domain
@@ -316,8 +323,10 @@ class YachtVectorEnv(VectorEnv):
             for j, i in enumerate(rows):
                 env = self.envs[i]
                 r[j] += w.margin * env._shaping(x[j], u[j], self._wind0[i, k[j]])
-        trunc = ~term & (k >= self.n_steps)
-        self._status[rows[trunc]] = Status.COMPLETED.value
+        trunc = k >= self.n_steps
+        if trunc.any():
+            trunc &= ~term
+            self._status[rows[trunc]] = Status.COMPLETED.value
         self._ended[sel] = term | trunc
         self._dist[sel] = dist
         rewards[sel], terminated[sel], truncated[sel] = r, term, trunc

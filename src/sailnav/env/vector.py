@@ -69,6 +69,12 @@ class YachtVectorEnv(VectorEnv):
         single environment, ``expert_info`` defaults to ``False`` here (the lean info,
         which keeps the observation vectorised; see ``docs/env.md``).
 
+    Attributes
+    ----------
+    envs
+        Boat ``i``'s :class:`YachtEnv` (its seed, legs, sensors, measurement noise); the
+        vector steps it, stepping it directly would desynchronise the two.
+
     Raises
     ------
     sailnav.errors.ConfigError

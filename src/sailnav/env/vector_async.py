@@ -176,7 +176,12 @@ class YachtAsyncVectorEnv(VectorEnv):
             child.close()
             self._conns.append(parent)
             self._procs.append(proc)
-        self._gather()
+        try:
+            self._gather()
+        except BaseException:
+            for proc in self._procs:
+                proc.terminate()
+            raise
         self.closed = False
 
     def _gather(self) -> list[Any]:

@@ -270,3 +270,25 @@ def test_seed_count_must_match():
     with pytest.raises(ValueError, match="one per boat"):
         vec.reset(seed=[1, 2, 3])
     assert math.isfinite(vec.reset(seed=[1, None])[1]["distance"][1])
+
+
+# ------------------------------------------------------------------ the batched plant's check
+def test_fast_limit_check_agrees_with_the_plants_limits():
+    from sailnav.env.plant import first_violation, within_limits
+    from sailnav.sim.simulate import Limits, Status
+
+    lim = Limits(max_heel_deg=30.0)
+    rng = np.random.default_rng(0)
+    xs = rng.normal(0.0, 1.0, (400, 4, 8)) * [3000, 3000, 0.4, 3, 12, 12, 4, 4]
+    xs[::37, 2, 5] = np.nan
+    xs[::41, 1, 6] = np.inf
+    expected = [all(lim.check(s)[0] is None for s in boat) for boat in xs]
+    got = within_limits(lim, xs)
+    assert 50 < got.sum() < 350  # both outcomes exercised
+    assert list(got) == expected
+    # heeled past the limit at the third sub-step: the interval stops at the second's state
+    sub = np.zeros((4, 8))
+    sub[:, 2] = np.radians([10.0, 20.0, 31.0, 40.0])
+    x, status, _msg, t_stop = first_violation(lim, np.zeros(8), sub, 1.0, 0.05, 1.2)
+    assert status is Status.CAPSIZED and t_stop == pytest.approx(1.1)
+    np.testing.assert_array_equal(x, sub[1])

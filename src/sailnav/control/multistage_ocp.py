@@ -114,6 +114,11 @@ class MultistageOCP:
     n_p: int
     branch_fn: ca.Function
 
+    @property
+    def n_margins(self) -> int:
+        """Margin rows per stage of one branch (the base problem's)."""
+        return self.base.n_margins
+
     def parameters(self, z_init: np.ndarray, ref: np.ndarray, winds: np.ndarray,
                    sign: np.ndarray | None = None, gate: np.ndarray | None = None
                    ) -> np.ndarray:

@@ -210,12 +210,13 @@ class NMPC:
         self.margin_fn = margin_fn
         self._margin_map = (margin_fn.map(self.settings.horizon + 1)
                             if margin_fn is not None else None)
-        self.ocp = build_ocp(self.prediction_model, self.settings, margin_fn)
+        self.ocp = self._build_problem(margin_fn)
         plugin, opts = solver_options(self.settings, self.ocp)
         library = None
         hess = None
         if self.settings.jit:
-            library, self.build_mode = compiled_library("nmpc", plugin, self.ocp.nlp, opts)
+            library, self.build_mode = compiled_library(self.solver_name, plugin,
+                                                        self.ocp.nlp, opts)
             if "hess_lag" in opts:
                 hess, _ = compiled_function(opts["hess_lag"].expand())
         else:
@@ -251,14 +252,21 @@ class NMPC:
         self._phi = self._phi1.mapaccum(n)
         self.reset()
 
+    solver_name = "nmpc"
+    """Name of the solver and of its compiled library."""
+
+    def _build_problem(self, margin_fn: ca.Function | None) -> OCP:
+        """The NLP the controller solves (a subclass may build another with OCP's fields)."""
+        return build_ocp(self.prediction_model, self.settings, margin_fn)
+
     def _make_solver(self, plugin: str, opts: dict, library: object) -> ca.Function:
+        name = self.solver_name
         if library is not None:
-            solver, mode = compiled_nlpsol("nmpc", plugin, self.ocp.nlp, opts,
-                                           library=library)
+            solver, mode = compiled_nlpsol(name, plugin, self.ocp.nlp, opts, library=library)
             if mode.startswith("interpreted"):
                 self.build_mode = mode
             return solver
-        return ca.nlpsol("nmpc", plugin, self.ocp.nlp, {**opts, "expand": True})
+        return ca.nlpsol(name, plugin, self.ocp.nlp, {**opts, "expand": True})
 
     # ----------------------------------------------------------------- state
     def reset(self) -> None:
@@ -337,9 +345,10 @@ class NMPC:
             return wf
         return np.repeat(np.asarray(wind, dtype=float).reshape(1, 2), n, axis=0)
 
-    def _initial_guess(self, z0: np.ndarray, wind: np.ndarray) -> np.ndarray:
-        """Roll the prediction model out with the previous input held."""
-        ocp = self.ocp
+    def _initial_guess(self, z0: np.ndarray, wind: np.ndarray, ocp: OCP | None = None
+                       ) -> np.ndarray:
+        """Roll the prediction model out with the previous input held (in ``ocp``'s layout)."""
+        ocp = self.ocp if ocp is None else ocp
         n = self.settings.horizon
         u = np.tile(z0[8:10][:, None], (1, n))
         zs = np.asarray(self._phi(z0, u, wind.T))
@@ -443,7 +452,7 @@ class NMPC:
             target = self.sign_schedule.lookahead(reference, t, ref)
             sign = self.sign_schedule.signs(x, ref, wind_h, target, self._pred)
             gate, suspended = self.sign_schedule.gates(sign, reference, t)
-            p = np.r_[z0, ref.ravel(), wind_h.ravel(), sign.T.ravel(), gate.T.ravel()]
+            p = self._parameters(z0, ref, wind_h, sign, gate)
             res = self._solve(z0, wind_h, p)
         except Exception as exc:  # a solver must never stop the closed loop
             res = SolveResult.failed(f"exception: {exc}")
@@ -464,12 +473,21 @@ class NMPC:
         info.solve_time = time.perf_counter() - t0
         return u, info
 
+    def _parameters(self, z0: np.ndarray, ref: np.ndarray, wind_h: np.ndarray,
+                    sign: np.ndarray, gate: np.ndarray) -> np.ndarray:
+        """The NLP's parameter vector (``OCP.p_layout``)."""
+        return np.r_[z0, ref.ravel(), wind_h.ravel(), sign.T.ravel(), gate.T.ravel()]
+
+    def _plan_view(self, w: np.ndarray, wind_h: np.ndarray
+                   ) -> tuple[OCP, np.ndarray, np.ndarray]:
+        """The single-scenario problem, primal and wind over the horizon the plan is read from."""
+        return self.ocp, w, wind_h
+
     def _adopt(self, res: SolveResult, info: StepInfo, sign: np.ndarray, gate: np.ndarray,
                wind_h: np.ndarray) -> np.ndarray:
         """Keep an applied solution as the plan and warm start; report it; its first input."""
-        ocp = self.ocp
-        w = res.w
-        self._w, self._lam_x, self._lam_g = w, res.lam_x, res.lam_g
+        self._w, self._lam_x, self._lam_g = res.w, res.lam_x, res.lam_g
+        ocp, w, wind_h = self._plan_view(res.w, wind_h)
         self._n_consecutive_failed = 0
         plan_u = np.array([w[i] for i in ocp.u_idx])
         self._plan_u, self._plan_age = plan_u, 0

@@ -26,7 +26,7 @@ SCENARIOS = ("comparison", "comparison_veer", "side_wind_deterministic",
              "side_wind_stochastic_waves", "tacking_deterministic",
              "tacking_deterministic_waves", "tacking_stochastic", "tacking_stochastic_waves",
              "triangle", "windward_leeward")
-STUDIES = ("comparison_200", "comparison_winds", "robustness", "tack_decision")
+STUDIES = ("comparison_200", "comparison_winds", "multistage", "robustness", "tack_decision")
 
 
 # ------------------------------------------------------------------ shipped files by name

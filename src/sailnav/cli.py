@@ -217,7 +217,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=seed_arg(), default=None,
                    help="seed, 0 to 2**63 - 1 (default: the scenario's)")
     r.add_argument("--out", default="out/run", help="output folder")
-    r.add_argument("--controller", choices=["baseline", "aware", "los"], default=None,
+    r.add_argument("--controller", choices=["baseline", "aware", "los", "multistage"],
+                   default=None,
                    help="override the scenario's controller")
     r.add_argument("--no-jit", action="store_true", help="do not compile the NMPC")
     r.add_argument("--quiet", action="store_true", help="no progress bar")

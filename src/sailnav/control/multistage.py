@@ -130,6 +130,20 @@ class MultistageNMPC(NMPC):
         self._scenario_stats = TreeStatistics()
         super().__init__(model, settings, margin_fn, prediction_model)
         self._shift_w, self._shift_g = _tree_shift(self.ocp)
+        base = self.ocp.base
+        # Every branch's cost in one call of the base cost, expanded and mapped over the
+        # branches (a call of the base problem's MX Function per branch took ~10 times as
+        # long).
+        self._cost_map = ca.Function("branch_cost", [base.nlp["x"], base.nlp["p"]],
+                                     [base.nlp["f"]]).expand().map(self.ocp.m)
+        lay = base.p_layout
+        self._p_rows = np.concatenate([
+            np.r_[np.arange(lay["wind"].start),
+                  self.ocp.p_layout["wind"].start + b * (lay["wind"].stop - lay["wind"].start)
+                  + np.arange(lay["wind"].stop - lay["wind"].start),
+                  self.ocp.p_layout["sign"].start + np.arange(self.ocp.n_p
+                                                              - self.ocp.p_layout["sign"].start)]
+            [:, None] for b in range(self.ocp.m)], axis=1)
 
     # ------------------------------------------------------------- the tree
     def _build_problem(self, margin_fn: ca.Function | None) -> MultistageOCP:
@@ -266,8 +280,19 @@ class MultistageNMPC(NMPC):
                 worst = max(worst, float(slacks[active].max(initial=0.0)))
             info.max_slack = max(worst, 0.0) + res.shortfall
         if self.multistage.branch_costs and self._p is not None:
-            info.extra["branch_costs"] = tree.branch_costs(w, self._p)
+            costs = self.branch_costs(w, self._p)
+            info.extra["branch_costs"] = costs
+            if tree.epigraph is not None:
+                # The epigraph rows are soft for the acceptance test (an iterate whose bound t
+                # is still below the worst branch is applied: its inputs meet every hard row).
+                info.extra["epigraph_shortfall"] = max(float(costs.max() - w[tree.epigraph]),
+                                                       0.0)
         return u
+
+    def branch_costs(self, w: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Every branch's cost at the tree primal ``w`` and parameters ``p``, (M,)."""
+        tree = self.ocp
+        return np.asarray(self._cost_map(w[tree.w_index.T], p[self._p_rows])).ravel()
 
     # ----------------------------------------------------------------- step
     def step(self, x: np.ndarray, t: float, reference: ReferenceWindow | np.ndarray,

@@ -203,7 +203,8 @@ def _stage_rows(base: OCP) -> list[np.ndarray]:
 def build_multistage_ocp(model: YachtModel, settings: NMPCSettings,
                          margin_fn: ca.Function | None, branches: object,
                          robust_horizon: int = 1,
-                         risk: Literal["mean", "worst"] = "mean") -> MultistageOCP:
+                         risk: Literal["mean", "worst"] = "mean",
+                         inline: bool = True) -> MultistageOCP:
     """Build the scenario-tree NLP.
 
     Parameters
@@ -219,6 +220,10 @@ def build_multistage_ocp(model: YachtModel, settings: NMPCSettings,
         Inputs shared across branches, 1 .. N.
     risk
         ``"mean"`` (weighted branch mean) or ``"worst"`` (worst branch, epigraph).
+    inline
+        Write each branch as an inlined copy of the base problem's expression graph
+        (default) rather than a call of its ``Function``: the same values, a Jacobian that
+        costs M times the single problem's.
 
     Returns
     -------
@@ -298,12 +303,17 @@ def build_multistage_ocp(model: YachtModel, settings: NMPCSettings,
         pos += 1
     w = ca.vertcat(*syms)
 
-    # Each branch's cost and rows through the base problem's Function.
+    # Each branch's cost and rows: the base problem's graph, inlined per branch (a call node
+    # of the whole problem would make every directional derivative of the tree's Jacobian
+    # evaluate every branch: measured 7x the single problem's Jacobian time at M = 3).
     f_b, g_b = [], []
     for b in range(m):
-        out = branch(w=w_branch[b], p=p_branch[b])
-        f_b.append(out["f"])
-        g_b.append(out["g"])
+        if inline:
+            f_i, g_i = branch.call([w_branch[b], p_branch[b]], True, False)
+        else:
+            f_i, g_i = branch(w_branch[b], p_branch[b])
+        f_b.append(f_i)
+        g_b.append(g_i)
     stage_rows = _stage_rows(base)
     g: list[ca.MX] = []
     lbg: list[np.ndarray] = []

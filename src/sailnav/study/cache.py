@@ -17,6 +17,7 @@ import numpy as np
 from pydantic import BaseModel
 
 from sailnav.control.los import LOSSettings
+from sailnav.control.multistage_settings import MultistageSettings
 from sailnav.control.settings import NMPCSettings
 from sailnav.model.options import ModelOptions
 from sailnav.model.params import BoatParams, load_boat
@@ -25,7 +26,7 @@ from sailnav.model.yacht import YachtModel
 from sailnav.study.scenario import Scenario
 
 __all__ = ["boat", "controller", "deadline_plan", "leg_plan", "model", "nominal_model", "plan",
-           "plant", "plant_model", "polar", "settings_key"]
+           "plant", "plant_model", "polar", "settings_key", "wind_statistics"]
 
 
 @functools.lru_cache(maxsize=16)
@@ -179,15 +180,37 @@ _MAX_CONTROLLERS = 16
 
 
 def _build_controller(path: str, options: ModelOptions,  # noqa: ANN202 - a Controller
-                      settings: LOSSettings | NMPCSettings):
+                      settings: LOSSettings | NMPCSettings,
+                      multistage: MultistageSettings | None = None):
     nominal = model(path, options)
     if isinstance(settings, LOSSettings):
         from sailnav.control.los import LOSController
 
         return LOSController(nominal, settings)
+    if multistage is not None:
+        from sailnav.control.multistage import MultistageNMPC
+
+        return MultistageNMPC(nominal, settings, multistage)
     from sailnav.control.nmpc import NMPC
 
     return NMPC(nominal, settings)
+
+
+def wind_statistics(sc: Scenario) -> tuple[float, float, float]:
+    """The wind statistics a multi-stage controller is given: what the planner is given.
+
+    Drift and volatility as in :func:`planner_problem` (the planner's ``drift`` and
+    ``volatility``, by default the scenario wind's); the speed spread: ``multistage.speed_std``
+    in m/s, or with ``"gusts"`` the gust intensity times the mean speed (0 without gusts).
+    """
+    problem = planner_problem(sc)
+    ms = sc.controller.multistage
+    if ms.speed_std == "gusts":
+        g = sc.wind.gusts
+        v_std = float(g.intensity * sc.wind.speed) if g is not None else 0.0
+    else:
+        v_std = float(ms.speed_std)
+    return float(problem["drift"]), float(problem["volatility"]), v_std
 
 
 def controller(sc: Scenario):  # noqa: ANN201 - a Controller
@@ -200,11 +223,12 @@ def controller(sc: Scenario):  # noqa: ANN201 - a Controller
     """
     spec = sc.controller
     settings = spec.los if spec.kind == "los" else spec.nmpc_settings()
+    multistage = spec.multistage if spec.kind == "multistage" else None
     options = model_options(sc)
-    key = (sc.boat, options, settings_key(settings))
+    key = (sc.boat, options, settings_key(settings), settings_key(multistage))
     ctrl = _CONTROLLERS.get(key)
     if ctrl is None:
-        ctrl = _build_controller(sc.boat, options, settings)
+        ctrl = _build_controller(sc.boat, options, settings, multistage)
         while len(_CONTROLLERS) >= _MAX_CONTROLLERS:
             _CONTROLLERS.pop(next(iter(_CONTROLLERS)))
         _CONTROLLERS[key] = ctrl
@@ -212,4 +236,7 @@ def controller(sc: Scenario):  # noqa: ANN201 - a Controller
         # The beat's speed comes from the polar the planner is given, at this wind speed.
         ctrl.use_polar(polar(sc.boat, options, sc.planner.polar, float(sc.wind.speed)),
                        float(sc.wind.speed))
+    if multistage is not None:
+        # The build does not depend on the statistics: they are set per scenario.
+        ctrl.use_wind_statistics(*wind_statistics(sc))
     return ctrl

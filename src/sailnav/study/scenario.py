@@ -17,6 +17,7 @@ from pydantic import Field, field_validator, model_validator
 
 from sailnav.cliargs import MAX_SEED
 from sailnav.control.los import LOSSettings
+from sailnav.control.multistage_settings import MultistageSettings
 from sailnav.control.settings import NMPCSettings
 from sailnav.errors import ConfigError, load_toml, validate_mapping
 from sailnav.io.names import SafeName
@@ -47,9 +48,13 @@ __all__ = [
 ]
 
 
-CONTROLLER_KINDS = ("baseline", "aware", "los")
+CONTROLLER_KINDS = ("baseline", "aware", "los", "multistage")
 """``baseline``: the paper's NMPC (eq 2); ``aware``: the controllability-aware NMPC (eq 20);
-``los``: line-of-sight guidance (Jaulin & Le Bars)."""
+``los``: line-of-sight guidance (Jaulin & Le Bars); ``multistage``: the scenario-tree NMPC
+under wind uncertainty (``[controller.multistage]``; controllability rows on unless
+``multistage.aware = false``)."""
+NMPC_KINDS = ("baseline", "aware", "multistage")
+"""The kinds that are an NMPC (``controller.nmpc`` applies)."""
 
 DOMAIN = 1.0e4
 """Half-width (m) of the square that holds start and goal: the plant's domain radius."""
@@ -170,21 +175,48 @@ class PlannerSpec(Strict):
 
 
 class ControllerSpec(Strict):
-    """Which controller, and its settings."""
+    """Which controller, and its settings.
 
-    kind: Literal["baseline", "aware", "los"] = "aware"
+    ``multistage`` (:class:`~sailnav.control.multistage_settings.MultistageSettings`) applies
+    to ``kind = "multistage"``; its ``robust_horizon`` must not exceed ``nmpc.horizon``.
+    """
+
+    kind: Literal["baseline", "aware", "los", "multistage"] = "aware"
     nmpc: NMPCSettings = Field(default_factory=dict, validate_default=True)
     los: LOSSettings = LOSSettings()
+    multistage: MultistageSettings | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _multistage_default(cls, data: Any) -> Any:
+        # The table is filled in for the multistage kind only, so the resolved scenarios
+        # (and the run identities) of the other kinds do not change.
+        if isinstance(data, dict) and data.get("kind") == "multistage" \
+                and data.get("multistage") is None:
+            return {**data, "multistage": {}}
+        return data
+
+    @model_validator(mode="after")
+    def _robust_horizon(self) -> ControllerSpec:
+        if self.kind != "multistage" or self.multistage is None:
+            return self
+        rh, n = self.multistage.robust_horizon, self.nmpc.horizon
+        if rh > n:
+            raise ValueError(f"multistage.robust_horizon = {rh} exceeds nmpc.horizon = {n}; "
+                             f"allowed range: 1 to {n}")
+        return self
 
     def nmpc_settings(self) -> NMPCSettings:
-        """The NMPC settings for this kind (constraints on for ``aware``, off otherwise).
+        """The NMPC settings for this kind (constraints on for ``aware`` and for
+        ``multistage`` with ``multistage.aware``, off otherwise).
 
         The reference of a scenario is the planner's point-mass path, whose angle is a
         course over ground: ``nmpc.angle_term`` is ``"course"`` unless the file sets it.
         """
         from sailnav.control.settings import ConstraintSettings
 
-        if self.kind == "aware":
+        ms = self.multistage
+        if self.kind == "aware" or (self.kind == "multistage" and (ms is None or ms.aware)):
             c = self.nmpc.constraints or ConstraintSettings()
             return self.nmpc.model_copy(update={"constraints": c})
         return self.nmpc.model_copy(update={"constraints": None})

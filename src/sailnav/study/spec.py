@@ -243,15 +243,17 @@ class MatrixSpec(Strict):
 class ControllerEntry(Strict):
     """A controller of the study.
 
-    ``kind`` is one of ``baseline``, ``aware``, ``los``; ``label`` (default: the kind)
-    names it in the results; ``nmpc`` and ``los`` are merged into the scenario's
-    ``[controller.nmpc]`` and ``[controller.los]`` tables.
+    ``kind`` is one of ``baseline``, ``aware``, ``los``, ``multistage``; ``label`` (default:
+    the kind) names it in the results; ``nmpc``, ``los`` and ``multistage`` are merged into
+    the scenario's ``[controller.nmpc]``, ``[controller.los]`` and
+    ``[controller.multistage]`` tables.
     """
 
-    kind: Literal["baseline", "aware", "los"]
+    kind: Literal["baseline", "aware", "los", "multistage"]
     label: str | None = None
     nmpc: dict[str, Any] = {}
     los: dict[str, Any] = {}
+    multistage: dict[str, Any] = {}
 
     @property
     def name(self) -> str:
@@ -638,6 +640,8 @@ def build_study(spec: StudySpec, source: str = "<memory>",
                 ctl["nmpc"] = c.nmpc
             if c.los:
                 ctl["los"] = c.los
+            if c.multistage:
+                ctl["multistage"] = c.multistage
             s = _apply(sc, {"controller": ctl}, f"{source}: key 'controllers.{j}'")
             cells.append(Cell(name, c.name, c.kind, s, factors))
     _check_size(spec, cells, source)

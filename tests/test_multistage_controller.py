@@ -1,0 +1,244 @@
+"""The multi-stage NMPC controller: today's NMPC for one certain branch, non-anticipative in
+every applied solution, wired into scenarios and studies, online statistics, bad settings."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from nmpc_helpers import beam_leg, closed_loop, model
+
+from sailnav.control.multistage import MultistageNMPC
+from sailnav.control.nmpc import NMPC
+from sailnav.errors import ConfigError
+from sailnav.wind.estimator import estimate_wind_statistics
+
+TOL_U = 1e-6  # inputs equal to solver tolerance (rad, sheet)
+SIGMA10 = np.deg2rad(10.0)  # rad/sqrt(s)
+
+# Interpreted solvers (no compilation in the unit tests); the warm-start iteration cap as
+# in real time, so the equality covers the warm start and the tree shift too.
+SETTINGS = {"jit": False}
+AWARE = {"jit": False, "constraints": {"roll": False, "surge": False}}
+
+
+class ForecastLeg:
+    """The NMPC given the drift forecast ``alpha(t_k) = alpha + a k dt`` (settings.wind)."""
+
+    def __init__(self, ctrl: NMPC, drift: float):
+        self.ctrl, self.drift = ctrl, drift
+
+    def __getattr__(self, name):
+        return getattr(self.ctrl, name)
+
+    def step(self, x, t, reference, wind):
+        n = self.ctrl.horizon
+        f = np.column_stack([np.full(n, wind[0]),
+                             wind[1] + self.drift * self.ctrl.dt * np.arange(n)])
+        return self.ctrl.step(x, t, reference, wind, f)
+
+
+def _inputs(rec) -> np.ndarray:
+    return np.array(rec["u"])
+
+
+@pytest.mark.parametrize("settings", [SETTINGS, AWARE], ids=["baseline", "aware"])
+def test_one_certain_branch_is_todays_nmpc(settings):
+    """sigma = 0, M = 1: the tree is the NMPC's problem; same inputs over a closed loop."""
+    leg = beam_leg(offset=2.0)
+    ref = closed_loop(NMPC(model(), settings), leg, 3.0)
+    tree = MultistageNMPC(model(), settings, {"branches": 1})
+    tree.use_wind_statistics(0.0, 0.0)
+    got = closed_loop(tree, leg, 3.0)
+    assert not any(i.fallback for i in got["info"])
+    assert np.abs(_inputs(got) - _inputs(ref)).max() <= TOL_U
+
+
+def test_one_certain_branch_with_drift_is_the_forecast_nmpc():
+    """sigma = 0, drift a: the branch is the forecast alpha + a t of the NMPC's forecast mode."""
+    a = 0.05
+    leg = beam_leg(offset=2.0)
+    nmpc = NMPC(model(), {**SETTINGS, "wind": "forecast"})
+    ref = closed_loop(ForecastLeg(nmpc, a), leg, 3.0)
+    # Three branches with sigma = 0 are three copies of one problem: the same optimum, but
+    # the capped SQP's QPs (interior point, eps_abs 1e-7) on the larger problem stop at
+    # iterates that differ in the fifth digit (measured 1.4e-5).
+    for m, tol in ((1, TOL_U), (3, 1e-4)):
+        tree = MultistageNMPC(model(), SETTINGS, {"branches": m})
+        tree.use_wind_statistics(a, 0.0)
+        got = closed_loop(tree, leg, 3.0)
+        assert np.abs(_inputs(got) - _inputs(ref)).max() <= tol, m
+
+
+@pytest.mark.parametrize("rh", [1, 2])
+def test_first_inputs_equal_across_branches_in_every_applied_solution(rh):
+    leg = beam_leg(offset=2.0)
+    tree = MultistageNMPC(model(), SETTINGS, {"branches": 3, "robust_horizon": rh})
+    tree.use_wind_statistics(0.0, SIGMA10)
+    rec = closed_loop(tree, leg, 3.0)
+    applied = [i for i in rec["info"] if not i.fallback]
+    assert len(applied) == len(rec["info"])
+    spread_later = 0.0
+    for info, u in zip(rec["info"], rec["u"], strict=True):
+        plans = info.extra["branch_plan_u"]  # (M, N, 2)
+        assert plans.shape == (3, tree.horizon, 2)
+        for k in range(rh):
+            assert np.abs(plans[:, k] - plans[0, k]).max() <= TOL_U
+        assert np.abs(info.extra["branch_first_inputs"] - u).max() <= TOL_U
+        spread_later = max(spread_later, float(np.abs(plans[:, rh] - plans[0, rh]).max()))
+        # the branches fan out symmetrically about the measured direction
+        dirs = info.extra["branch_winds"][:, -1, 1]
+        assert dirs[0] < dirs[1] < dirs[2]
+        assert dirs[2] - dirs[1] == pytest.approx(dirs[1] - dirs[0], abs=1e-12)
+        assert info.extra["branch_costs"].shape == (3,)
+    assert spread_later > 1e-4  # the later inputs do adapt to their branch
+
+
+def test_worst_branch_tree_runs_and_is_non_anticipative():
+    leg = beam_leg(offset=2.0)
+    tree = MultistageNMPC(model(), SETTINGS, {"branches": 3, "risk": "worst"})
+    tree.use_wind_statistics(0.0, SIGMA10)
+    rec = closed_loop(tree, leg, 2.0)
+    assert not any(i.fallback for i in rec["info"])
+    for info in rec["info"]:
+        f = info.extra["branch_first_inputs"]
+        assert np.abs(f - f[0]).max() <= TOL_U
+        # the reported shortfall is the worst branch's cost above the epigraph bound
+        short = info.extra["branch_costs"].max() - info.cost
+        assert info.extra["epigraph_shortfall"] == pytest.approx(max(short, 0.0), abs=1e-9)
+
+
+def test_online_statistics_warm_up_then_estimate():
+    """Prior until the window is full, then the rolling estimate of the measured wind."""
+    leg = beam_leg(offset=2.0)
+    dt = 0.2
+    a_true = 0.02
+    tree = MultistageNMPC(model(), SETTINGS, {"branches": 3, "statistics": "online",
+                                              "window": 1.0, "speed_std": 0.3,
+                                              "speed_branches": 1})
+    tree.use_wind_statistics(-0.1, 0.05, 0.0)
+    tree.reset()
+    tree.set_previous_input(leg.u0)
+    x = leg.x0.copy()
+    rng = np.random.default_rng(3)
+    dirs, speeds, seen = [], [], []
+    from sailnav.sim.simulate import Plant
+
+    plant = Plant(model(), lambda t: np.tile(leg.wind, (np.size(t), 1)))
+    t = 0.0
+    for k in range(10):
+        d = np.pi + a_true * k * dt + 0.01 * rng.standard_normal()
+        v = 4.0 + 0.1 * rng.standard_normal()
+        dirs.append(d)
+        speeds.append(v)
+        u, info = tree.step(x, t, leg.reference, np.array([v, d]))
+        s = info.extra["wind_statistics"]
+        seen.append(s.source)
+        if k >= 5:  # window of 1 s at 0.2 s: six samples
+            want = estimate_wind_statistics(dirs[-6:], dt, speeds[-6:])
+            assert s.drift == pytest.approx(want.drift, rel=1e-12)
+            assert s.sigma == pytest.approx(want.sigma, rel=1e-12)
+            assert s.speed_std == 0.3  # given in m/s
+        else:
+            assert (s.drift, s.sigma) == (-0.1, 0.05)
+        assert not info.fallback
+        x, status, msg, t = plant.advance(x, u, t, dt)
+        assert status is None, msg
+    assert seen[:5] == ["prior (scenario)"] * 5 and seen[5:] == ["online"] * 5
+    tree.reset()
+    assert tree.estimator.n_samples == 0
+
+
+def test_speed_branches_make_a_product_tree():
+    leg = beam_leg(offset=2.0)
+    tree = MultistageNMPC(model(), SETTINGS, {"branches": 3, "speed_branches": 3})
+    tree.use_wind_statistics(0.0, SIGMA10, 0.5)
+    u, info = tree.step(leg.x0, 0.0, leg.reference, leg.wind)
+    assert tree.m == 9 and not info.fallback
+    w = info.extra["branch_winds"]
+    assert np.allclose(info.extra["branch_weights"].sum(), 1.0)
+    # speeds at the end of the ramp: the measured speed +- sqrt(3) x 0.5 m/s
+    assert sorted(set(np.round(w[:, -1, 0], 9))) == pytest.approx(
+        [4.0 - 0.5 * np.sqrt(3) * 0.9, 4.0, 4.0 + 0.5 * np.sqrt(3) * 0.9])
+
+
+# ------------------------------------------------------------------ scenarios and studies
+def _comparison(**changes):
+    from sailnav.study.commands import scenario_path
+    from sailnav.study.scenario import load_scenario
+
+    sc = load_scenario(scenario_path("comparison"))
+    return sc.with_changes(**changes) if changes else sc
+
+
+@pytest.mark.parametrize(
+    ("table", "key"),
+    [({"branches": 12}, "controller.multistage.branches"),
+     ({"branchez": 3}, "controller.multistage.branchez"),
+     ({"risk": "cvar"}, "controller.multistage.risk"),
+     ({"tau": -1.0}, "controller.multistage.tau"),
+     ({"statistics": "oracle"}, "controller.multistage.statistics"),
+     ({"speed_std": "storm"}, "controller.multistage.speed_std"),
+     ({"window": 0.0}, "controller.multistage.window"),
+     ({"branches": 9, "speed_branches": 9}, "controller.multistage"),
+     ({"robust_horizon": 11}, "controller"),
+     ({"branches": 3.0}, "controller.multistage.branches")],
+)
+def test_bad_multistage_settings_name_the_key(table, key):
+    with pytest.raises(ConfigError) as err:
+        _comparison(controller={"kind": "multistage", "multistage": table})
+    assert f"'{key}" in str(err.value)
+
+
+def test_scenario_kind_multistage_resolves():
+    sc = _comparison(controller={"kind": "multistage"})
+    ms = sc.controller.multistage
+    assert (ms.branches, ms.robust_horizon, ms.risk, ms.tau) == (3, 1, "mean", "horizon")
+    assert sc.controller.nmpc_settings().aware  # controllability rows on by default
+    off = _comparison(controller={"kind": "multistage", "multistage": {"aware": False}})
+    assert not off.controller.nmpc_settings().aware
+    # other kinds do not carry the table (their run identities are unchanged)
+    assert "multistage" not in _comparison().resolved()["controller"]
+    assert sc.resolved()["controller"]["multistage"]["branches"] == 3
+
+
+def test_scenario_statistics_are_the_planners():
+    from sailnav.study.cache import wind_statistics
+
+    sc = _comparison(controller={"kind": "multistage"})
+    assert wind_statistics(sc) == (pytest.approx(-0.11906), pytest.approx(0.00349), 0.0)
+    un = sc.with_changes(wind={"drift": 0.0}, planner={"reference_wind": "planner",
+                                                       "drift": -0.05})
+    assert wind_statistics(un)[0] == pytest.approx(-0.05)
+    gusty = sc.with_changes(wind={"speed": 2.5, "gusts": {"intensity": 0.2,
+                                                          "correlation_time": 5.0}})
+    assert wind_statistics(gusty)[2] == pytest.approx(0.5)
+
+
+def test_study_controller_entry_takes_a_multistage_table(tmp_path):
+    from sailnav.study.spec import load_study
+
+    path = tmp_path / "s.toml"
+    path.write_text(
+        'name = "ms"\nn_seeds = 2\n'
+        f'scenarios = ["{_comparison().source}"]\n'
+        '[[controllers]]\nkind = "aware"\n'
+        '[[controllers]]\nkind = "multistage"\nlabel = "ms5"\nmultistage = { branches = 5 }\n')
+    study = load_study(path)
+    cells = {c.controller: c for c in study.cells}
+    assert cells["ms5"].scenario.controller.multistage.branches == 5
+    path.write_text(path.read_text().replace("branches = 5", "branches = 0"))
+    with pytest.raises(ConfigError, match="branches"):
+        load_study(path)
+
+
+@pytest.mark.slow
+def test_closed_loop_run_of_a_multistage_scenario():
+    """The comparison leg (compiled tree, M = 3, aware) completes with at most 2 fallbacks."""
+    from sailnav.study.closedloop import run
+
+    sc = _comparison(controller={"kind": "multistage"}, duration=20.0)
+    res = run(sc)
+    m = res.metrics
+    assert res.status in ("completed", "arrived")
+    assert m["fallbacks"] <= 2
+    assert np.isfinite(m["solve_ms_median"])

@@ -152,6 +152,15 @@ class MultistageNMPC(NMPC):
                                     self._template, robust_horizon=ms.robust_horizon,
                                     risk=ms.risk)
 
+    def _solver_options(self, full: bool = False, cold: bool = False) -> tuple[str, dict]:
+        plugin, opts = super()._solver_options(full=full, cold=cold)
+        if cold and opts.get("convexify_strategy") == "eigen-clip":
+            # From the roll-out guess, sqpmethod's eigen-clip convexification of the tree
+            # has been seen to abort the first iteration without a status (the comparison
+            # case at t = 0, M = 3, every QP solver); regularisation does not.
+            opts = {**opts, "convexify_strategy": "regularize"}
+        return plugin, opts
+
     def _make_branches(self, stats: TreeStatistics, settings: NMPCSettings | None = None
                        ) -> WindBranches:
         st = settings or self.settings

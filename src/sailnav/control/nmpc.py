@@ -211,7 +211,7 @@ class NMPC:
         self._margin_map = (margin_fn.map(self.settings.horizon + 1)
                             if margin_fn is not None else None)
         self.ocp = self._build_problem(margin_fn)
-        plugin, opts = solver_options(self.settings, self.ocp)
+        plugin, opts = self._solver_options()
         library = None
         hess = None
         if self.settings.jit:
@@ -228,7 +228,7 @@ class NMPC:
         self.solver = self._make_solver(plugin, opts, library)
         # A cold start (the first step, a retry) gets a larger iteration cap; the real-time
         # iteration starts (and restarts after a failure) from a full solve.
-        plugin, opts_cold = solver_options(self.settings, self.ocp, full=True, cold=True)
+        plugin, opts_cold = self._solver_options(full=True, cold=True)
         if hess is not None:
             opts_cold["hess_lag"] = hess
         self._init_solver = self._make_solver(plugin, opts_cold, library)
@@ -258,6 +258,10 @@ class NMPC:
     def _build_problem(self, margin_fn: ca.Function | None) -> OCP:
         """The NLP the controller solves (a subclass may build another with OCP's fields)."""
         return build_ocp(self.prediction_model, self.settings, margin_fn)
+
+    def _solver_options(self, full: bool = False, cold: bool = False) -> tuple[str, dict]:
+        """:func:`solver_options` of this controller's problem (a subclass may amend them)."""
+        return solver_options(self.settings, self.ocp, full=full, cold=cold)
 
     def _make_solver(self, plugin: str, opts: dict, library: object) -> ca.Function:
         name = self.solver_name

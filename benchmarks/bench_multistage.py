@@ -21,7 +21,8 @@ the cold start. Run under ``nice -n 10`` on a shared machine.
 Usage::
 
     python benchmarks/bench_multistage.py [--seeds 2] [--branches 1,3,5]
-        [--cells comparison,sigma10] [--solver sqpmethod] [--qpsol piqp] [--no-reference]
+        [--cells comparison,sigma10] [--solver sqpmethod] [--qpsol piqp] [--max-iter 3]
+        [--no-reference]
 """
 
 from __future__ import annotations
@@ -69,6 +70,8 @@ def main() -> None:
     ap.add_argument("--solver", default=None, help="NMPC solver override (e.g. fatrop)")
     ap.add_argument("--qpsol", default=None, help="QP solver override (e.g. hpipm)")
     ap.add_argument("--robust-horizon", type=int, default=1)
+    ap.add_argument("--max-iter", type=int, default=None,
+                    help="warm iteration cap override (nmpc.max_iter)")
     ap.add_argument("--no-reference", action="store_true",
                     help="skip the deterministic aware NMPC")
     args = ap.parse_args()
@@ -77,6 +80,8 @@ def main() -> None:
         nmpc["solver"] = args.solver
     if args.qpsol:
         nmpc["qpsol"] = args.qpsol
+    if args.max_iter:
+        nmpc["max_iter"] = args.max_iter
     base = load_scenario(scenario_path("comparison"))
     configs: list[tuple[str, dict]] = []
     if not args.no_reference:

@@ -242,3 +242,31 @@ def test_closed_loop_run_of_a_multistage_scenario():
     assert res.status in ("completed", "arrived")
     assert m["fallbacks"] <= 2
     assert np.isfinite(m["solve_ms_median"])
+
+
+def test_shipped_multistage_study_is_the_robustness_matrix_stochastic_cells():
+    from sailnav.study.commands import study_path
+    from sailnav.study.spec import load_study
+
+    st = load_study(study_path("multistage"))
+    rob = load_study(study_path("robustness"))
+    assert st.controller_names == ["aware", "multistage"]
+    assert st.scenario_names == ["sigma10", "light_gusty", "unexpected"]
+    assert st.seeds == rob.seeds[: len(st.seeds)]  # the matrix's seeds: paired with it
+    mine = {(c.scenario_name, c.controller): c.scenario for c in st.cells}
+    theirs = {(c.scenario_name, c.controller): c.scenario for c in rob.cells}
+    for cell in st.scenario_names:
+        want = theirs[(f"{cell}-nominal-perfect", "aware")]
+        got = mine[(cell, "aware")]
+        assert got.resolved() | {"name": ""} == want.resolved() | {"name": ""}, cell
+        ms = mine[(cell, "multistage")].controller
+        assert ms.kind == "multistage" and ms.nmpc_settings().aware
+
+
+def test_run_command_takes_the_multistage_controller():
+    from sailnav.cli import _parser
+    from sailnav.study.commands import prepare
+
+    args = _parser().parse_args(["run", "comparison", "--controller", "multistage"])
+    sc = prepare(args.scenario, args.controller)
+    assert sc.controller.kind == "multistage" and sc.controller.multistage.branches == 3

@@ -31,8 +31,12 @@ import casadi as ca
 import numpy as np
 
 from sailnav.control.base import ReferenceWindow, StepInfo
-from sailnav.control.branches import WindBranches, direction_branches, speed_branches, \
-    wind_branches
+from sailnav.control.branches import (
+    WindBranches,
+    direction_branches,
+    speed_branches,
+    wind_branches,
+)
 from sailnav.control.multistage_ocp import MultistageOCP, build_multistage_ocp
 from sailnav.control.multistage_settings import MultistageSettings, parse_multistage_settings
 from sailnav.control.nmpc import NMPC, SolveResult
@@ -86,6 +90,32 @@ def _tree_shift(tree: MultistageOCP) -> tuple[np.ndarray, np.ndarray]:
     return shift_w, shift_g
 
 
+class _StatusFallback:
+    """An ``nlpsol`` that repeats a solve with a second solver when the first has no status.
+
+    sqpmethod's ``stats()`` raises after such an abort; ``stats()`` here are the statistics of
+    the solver that ran last.
+    """
+
+    def __init__(self, first: ca.Function, second: ca.Function):
+        self.first, self.second = first, second
+        self._last = first
+
+    def __call__(self, **kwargs: Any) -> dict:
+        self._last = self.first
+        sol = self.first(**kwargs)
+        try:
+            self.first.stats()["return_status"]
+        except Exception:  # sqpmethod's abort without a status
+            self._last = self.second
+            sol = self.second(**kwargs)
+        return sol
+
+    def stats(self) -> dict:
+        """The statistics of the solver that ran last."""
+        return self._last.stats()
+
+
 class MultistageNMPC(NMPC):
     """Scenario-tree NMPC under wind uncertainty, with the NMPC's interface.
 
@@ -130,6 +160,19 @@ class MultistageNMPC(NMPC):
         self._scenario_stats = TreeStatistics()
         super().__init__(model, settings, margin_fn, prediction_model)
         self._shift_w, self._shift_g = _tree_shift(self.ocp)
+        plugin, opts = self._solver_options(full=True, cold=True)
+        if opts.get("convexify_strategy") == "eigen-clip":
+            # From a roll-out guess, sqpmethod's eigen-clip convexification of the tree has
+            # been seen to abort the first iteration without a return status (the
+            # comparison case at t = 0, M = 3, with every QP solver); the same cold solve
+            # regularised instead runs. It is the cold solve's second attempt only: as the
+            # first it fails far more often (sigma10 cell, M = 1: 24 fallbacks in 90 s
+            # against 0 with eigen-clip).
+            opts = {**opts, "convexify_strategy": "regularize"}
+            if self._hess is not None:
+                opts["hess_lag"] = self._hess
+            self._init_solver = _StatusFallback(
+                self._init_solver, self._make_solver(plugin, opts, self._library))
         base = self.ocp.base
         # Every branch's cost in one call of the base cost, expanded and mapped over the
         # branches (a call of the base problem's MX Function per branch took ~10 times as
@@ -151,15 +194,6 @@ class MultistageNMPC(NMPC):
         return build_multistage_ocp(self.prediction_model, self.settings, margin_fn,
                                     self._template, robust_horizon=ms.robust_horizon,
                                     risk=ms.risk)
-
-    def _solver_options(self, full: bool = False, cold: bool = False) -> tuple[str, dict]:
-        plugin, opts = super()._solver_options(full=full, cold=cold)
-        if cold and opts.get("convexify_strategy") == "eigen-clip":
-            # From the roll-out guess, sqpmethod's eigen-clip convexification of the tree
-            # has been seen to abort the first iteration without a status (the comparison
-            # case at t = 0, M = 3, every QP solver); regularisation does not.
-            opts = {**opts, "convexify_strategy": "regularize"}
-        return plugin, opts
 
     def _make_branches(self, stats: TreeStatistics, settings: NMPCSettings | None = None
                        ) -> WindBranches:

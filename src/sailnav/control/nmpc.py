@@ -232,6 +232,7 @@ class NMPC:
         if hess is not None:
             opts_cold["hess_lag"] = hess
         self._init_solver = self._make_solver(plugin, opts_cold, library)
+        self._library, self._hess = library, hess
         self._last_solver = self.solver
         c = self.settings.constraints
         soft = c.soft if c is not None else True

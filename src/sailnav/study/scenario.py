@@ -207,8 +207,9 @@ class ControllerSpec(Strict):
         return self
 
     def nmpc_settings(self) -> NMPCSettings:
-        """The NMPC settings for this kind (constraints on for ``aware`` and for
-        ``multistage`` with ``multistage.aware``, off otherwise).
+        """The NMPC settings for this kind: constraints on for ``aware`` (and ``multistage``).
+
+        ``multistage`` with ``multistage.aware = false`` and the other kinds: constraints off.
 
         The reference of a scenario is the planner's point-mass path, whose angle is a
         course over ground: ``nmpc.angle_term`` is ``"course"`` unless the file sets it.

@@ -233,7 +233,10 @@ def test_study_controller_entry_takes_a_multistage_table(tmp_path):
 
 @pytest.mark.slow
 def test_closed_loop_run_of_a_multistage_scenario():
-    """The comparison leg (compiled tree, M = 3, aware) completes with at most 2 fallbacks."""
+    """The comparison leg (compiled tree, M = 3, aware) completes with at most 2 fallbacks.
+
+    Slow on a fresh cache: compiling the tree takes about 3 minutes (10 s once cached).
+    """
     from sailnav.study.closedloop import run
 
     sc = _comparison(controller={"kind": "multistage"}, duration=20.0)

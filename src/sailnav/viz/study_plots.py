@@ -159,20 +159,29 @@ def plot_fan(res: StudyResult, scenario: str, path: str | Path | None = None,
     return fig
 
 
-def plot_study(res: StudyResult, folder: str | Path | None = None) -> dict[str, Figure]:
-    """Every study figure; saved as ``<scenario>_{ecdf,boxes,fan}.png/.svg`` in ``folder``."""
+def plot_study(res: StudyResult, folder: str | Path | None = None
+               ) -> dict[str, Figure | Path]:
+    """Every study figure: ``<scenario>_{ecdf,boxes,fan}``.
+
+    Without ``folder`` the figures are returned (open). With ``folder`` each one is saved
+    there (PNG and SVG) and closed as soon as it is drawn, and the PNG paths are returned:
+    a matrix study draws 3 figures per cell, and holding them all open took the driver
+    to 1.1 GB.
+    """
     plt = pyplot()
-    figs: dict[str, Figure] = {}
+    out: dict[str, Figure | Path] = {}
     for s in res.scenarios:
-        figs[f"{s}_ecdf"] = plot_ecdf(res, s)
-        figs[f"{s}_boxes"] = plot_boxes(res, s)
-        figs[f"{s}_fan"] = plot_fan(res, s)
-    if folder is not None:
-        for k, f in figs.items():
-            save_figure(f, Path(folder) / k)
-        for f in figs.values():
-            plt.close(f)
-    return figs
+        for kind, draw in (("ecdf", plot_ecdf), ("boxes", plot_boxes), ("fan", plot_fan)):
+            fig = draw(res, s)
+            name = f"{s}_{kind}"
+            if folder is None:
+                out[name] = fig
+                continue
+            path = Path(folder) / name
+            save_figure(fig, path)
+            plt.close(fig)
+            out[name] = path.with_suffix(".png")
+    return out
 
 
 def plot_cell_heatmap(cells: Any, controllers: list[str], column: str, label: str,

@@ -16,7 +16,7 @@ the same times with the same wind samples, and every ratio comes from that one r
 
 What differs: do-mpc solves with IPOPT (MUMPS, its default options: tol 1e-8, no iteration
 cap, IPOPT's cold barrier start from the previous solution, not shifted) where sailnav uses
-SQP (piqp QPs, Euler Hessian, 3 iterations warm-started from the shifted primal-dual
+SQP (piqp QPs, Euler Hessian, 2 iterations warm-started from the shifted primal-dual
 solution); do-mpc discretises with orthogonal collocation (Radau, degree 2, states at the
 collocation points are variables) where sailnav shoots with one RK4 step per interval
 (``--rk4`` gives do-mpc sailnav's own RK4 step as a discrete model); do-mpc's soft
@@ -24,9 +24,16 @@ constraints are L1 only (sailnav adds ``slack_l2 = 10`` times the squared slack)
 imposes the rows at stages 0..N-1 (sailnav also at stage N) and has no soft terminal box
 (sailnav's 5 m box, inactive on this leg: its largest terminal slack is printed); the
 aware controller's tack pilot is sailnav's alone (it never acts on this leg: a 50 deg
-reference is sailable). The robust multi-stage MPC has no sailnav counterpart yet: its
-figures (n_robust = 1, wind-direction branches ``0, +-sigma sqrt(tau)``, equal weights) are
-the yardstick of a future one.
+reference is sailable).
+
+The robust multi-stage MPCs: do-mpc's (n_robust = 1, wind-direction branches
+``0, +-sigma sqrt(tau)`` held over the horizon, equal weights) next to sailnav's
+:class:`~sailnav.control.multistage.MultistageNMPC` (M = 3, robust horizon 1, the same
+sigma and tau, zero drift; its Gauss-Hermite branches ``0, +-sqrt(3) sigma sqrt(tau)`` with
+weights 2/3, 1/6, 1/6, ramped in over tau). Made equal: sigma, tau, M, the robust
+horizon, the model, cost and rows of each tree's branches. The branch rule differs (and is
+printed): do-mpc's equal-weight offsets have the variance ``2/3 sigma^2 tau``, sailnav's
+nodes the direction increment's own ``sigma^2 tau``.
 
 Usage::
 
@@ -46,6 +53,7 @@ import numpy as np
 from bench_nmpc import GOAL, TWS, Case, leg
 
 from sailnav.control.base import ReferenceWindow
+from sailnav.control.multistage import MultistageNMPC
 from sailnav.control.nmpc import NMPC
 from sailnav.control.ocp import stage_dynamics
 from sailnav.control.settings import NMPCSettings, parse_nmpc_settings
@@ -455,6 +463,12 @@ def main(argv: list[str] | None = None) -> None:
     margin_fn = ctrls["sailnav eq-20 (sqpmethod)"].margin_fn
     d_specs = [("do-mpc baseline", None, None), ("do-mpc eq-20", margin_fn, None)]
     if not args.no_multistage:
+        tree = {"branches": 3, "robust_horizon": 1, "tau": tau}
+        for label, st in (("sailnav multi-stage baseline", base),
+                          ("sailnav multi-stage eq-20", aware)):
+            ctrls[label], builds[label] = build(
+                label, lambda s_=st: MultistageNMPC(model, s_, tree))
+            ctrls[label].use_wind_statistics(0.0, robust.sigma)
         d_specs += [("do-mpc multi-stage baseline", None, robust),
                     ("do-mpc multi-stage eq-20", margin_fn, robust)]
     for label, mfn, rb in d_specs:
@@ -487,14 +501,17 @@ def main(argv: list[str] | None = None) -> None:
     if not args.no_multistage:
         print(f"multi-stage (n_robust = {robust.n_robust}, direction branches 0, +-"
               f"{np.rad2deg(robust.offsets[1]):.1f} deg = sigma {args.sigma_deg:g} deg/sqrt(s)"
-              f" x sqrt({tau:g} s), equal weights): the yardstick of a sailnav multi-stage "
-              "controller (none yet); against the deterministic controllers:")
-        for d_label, s_label in (("do-mpc multi-stage baseline", "sailnav baseline (sqpmethod)"),
-                                 ("do-mpc multi-stage eq-20", "sailnav eq-20 (sqpmethod)"),
+              f" x sqrt({tau:g} s), equal weights) against sailnav's (M = 3, Gauss-Hermite "
+              f"nodes 0, +-{np.rad2deg(np.sqrt(3) * robust.offsets[1]):.1f} deg, weights "
+              "2/3, 1/6, 1/6, ramped in over tau), and each against the deterministic ones:")
+        for d_label, s_label in (("do-mpc multi-stage baseline", "sailnav multi-stage baseline"),
+                                 ("do-mpc multi-stage eq-20", "sailnav multi-stage eq-20"),
+                                 ("sailnav multi-stage baseline", "sailnav baseline (sqpmethod)"),
+                                 ("sailnav multi-stage eq-20", "sailnav eq-20 (sqpmethod)"),
                                  ("do-mpc multi-stage baseline", "do-mpc baseline"),
                                  ("do-mpc multi-stage eq-20", "do-mpc eq-20")):
             a, b = s[d_label], s[s_label]
-            print(f"  {d_label:<27} / {s_label:<28} median {a['med'] / b['med']:5.1f}x, "
+            print(f"  {d_label:<28} / {s_label:<28} median {a['med'] / b['med']:5.1f}x, "
                   f"RMSE {a['rmse'] / b['rmse']:4.2f}x ({a['med']:.1f} vs {b['med']:.1f} ms)")
     tslack = max(s[k]["tslack"] for k in s if k.startswith("sailnav"))
     shooting = ("the same RK4 shooting step (a discrete do-mpc model)" if args.rk4
@@ -505,8 +522,8 @@ def main(argv: list[str] | None = None) -> None:
           f" sign schedule and gates), slack L1 weight {aware.constraints.slack_l1:g}, "
           + ("compiled C for both (cached; sailnav -O2, do-mpc its own -O1)" if jit
              else "interpreted, both"))
-    print("differs: IPOPT/MUMPS (tol 1e-8, no cap, unshifted warm start) vs SQP (piqp, 3 "
-          f"iterations, shifted primal-dual warm start); {shooting}; do-mpc's "
+    print("differs: IPOPT/MUMPS (tol 1e-8, no cap, unshifted warm start) vs SQP (piqp, "
+          f"{base.iteration_cap} iterations, shifted primal-dual warm start); {shooting}; do-mpc's "
           "slack is L1 only (sailnav + 10 s^2), its rows sit at stages 0..N-1 (sailnav "
           f"0..N), no terminal box (sailnav's largest terminal slack here: {tslack:.3f} m)")
 

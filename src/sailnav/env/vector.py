@@ -34,7 +34,7 @@ from sailnav.env.yacht_env import ENV_SOURCE, YachtEnv, resolve_scenario
 from sailnav.errors import ConfigError
 from sailnav.sim.simulate import Status
 
-__all__ = ["MAX_ENVS", "YachtVectorEnv"]
+__all__ = ["MAX_ENVS", "YachtVectorEnv", "reset_arguments"]
 
 MAX_ENVS = 4096
 """The largest ``num_envs``."""
@@ -49,6 +49,32 @@ def _autoreset_mode(mode: object) -> AutoresetMode:
         allowed = ", ".join(repr(m.value) for m in AutoresetMode)
         raise ConfigError(f"{ENV_SOURCE}: key 'autoreset_mode': {mode!r}; allowed: {allowed}",
                           source=ENV_SOURCE, key="autoreset_mode") from None
+
+
+def reset_arguments(n: int, seed: int | list[int | None] | None,
+                    options: dict[str, Any] | None
+                    ) -> tuple[list[int | None], np.ndarray | None, dict[str, Any]]:
+    """The per-boat seeds, the reset mask (``None``: every boat) and the other options.
+
+    ``seed``: ``None`` (each boat draws its own), an int ``s`` (boat ``i`` sails ``s + i``)
+    or one seed (or ``None``) per boat; ``options["reset_mask"]``: a boolean array of shape
+    ``(n,)`` with at least one True (Gymnasium's vector reset of some boats).
+    """
+    if seed is None:
+        seeds: list[int | None] = [None] * n
+    elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+        seeds = [int(seed) + i for i in range(n)]
+    else:
+        seeds = list(seed)  # type: ignore[arg-type]
+        if len(seeds) != n:
+            raise ValueError(f"{len(seeds)} seeds for num_envs={n}; give one per boat")
+    options = dict(options or {})
+    mask = options.pop("reset_mask", None)
+    if mask is not None and not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_
+                                 and mask.shape == (n,) and mask.any()):
+        raise ValueError(f"options['reset_mask'] must be a boolean array of shape ({n},) "
+                         "with at least one True")
+    return seeds, mask, options
 
 
 class YachtVectorEnv(VectorEnv):
@@ -153,23 +179,8 @@ class YachtVectorEnv(VectorEnv):
         Gymnasium's vector environments.
         """
         n = self.num_envs
-        if seed is None:
-            seeds: list[int | None] = [None] * n
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            seeds = [int(seed) + i for i in range(n)]
-        else:
-            seeds = list(seed)  # type: ignore[arg-type]
-            if len(seeds) != n:
-                raise ValueError(f"{len(seeds)} seeds for num_envs={n}; give one per boat")
-        options = dict(options or {})
-        mask = options.pop("reset_mask", None)
-        if mask is None:
-            mask = np.ones(n, dtype=bool)
-        elif not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_
-                  and mask.shape == (n,) and mask.any()):
-            raise ValueError(f"options['reset_mask'] must be a boolean array of shape ({n},) "
-                             "with at least one True")
-        rows = np.flatnonzero(mask)
+        seeds, mask, options = reset_arguments(n, seed, options)
+        rows = np.flatnonzero(np.ones(n, dtype=bool) if mask is None else mask)
         infos: dict[str, Any] = {}
         for i in rows:
             obs, info = self._reset_boat(int(i), seeds[i], options or None)

@@ -20,7 +20,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from sailnav.env.vector import MAX_ENVS, YachtVectorEnv, _autoreset_mode
+from sailnav.env.vector import MAX_ENVS, YachtVectorEnv, _autoreset_mode, reset_arguments
 from sailnav.env.yacht_env import ENV_SOURCE, resolve_scenario
 from sailnav.errors import ConfigError
 
@@ -198,21 +198,7 @@ class YachtAsyncVectorEnv(VectorEnv):
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """As :meth:`YachtVectorEnv.reset` (boat ``i`` of an int seed ``s`` sails ``s + i``)."""
-        n = self.num_envs
-        if seed is None:
-            seeds: list[int | None] = [None] * n
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            seeds = [int(seed) + i for i in range(n)]
-        else:
-            seeds = list(seed)  # type: ignore[arg-type]
-            if len(seeds) != n:
-                raise ValueError(f"{len(seeds)} seeds for num_envs={n}; give one per boat")
-        options = dict(options or {})
-        mask = options.pop("reset_mask", None)
-        if mask is not None and not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_
-                                     and mask.shape == (n,) and mask.any()):
-            raise ValueError(f"options['reset_mask'] must be a boolean array of shape ({n},) "
-                             "with at least one True")
+        seeds, mask, options = reset_arguments(self.num_envs, seed, options)
         active = []
         for j, (lo, hi) in enumerate(self._slices):
             opts = dict(options)

@@ -247,8 +247,17 @@ def _child(argv: list[str], cwd: Path, wfd: int, mem_bytes: int | None) -> None:
 def warm_imports() -> None:
     """Import what the commands use, once, so that every forked call starts warm.
 
-    Only imports: no computation (no Numba thread pool) is started before the forks.
+    Only imports in this process: no computation (no Numba thread pool) is started before
+    the forks. The planner's Numba kernels are compiled into their on-disk cache by a
+    separate process first: on a clean checkout the first forked ``sailnav run`` would
+    otherwise spend most of its time limit compiling them.
     """
+    import subprocess
+    import sys
+
+    subprocess.run([sys.executable, "-c",
+                    "from sailnav.planner.solver import compile_kernels; compile_kernels()"],
+                   check=False, timeout=600, capture_output=True)
     import matplotlib
 
     matplotlib.use("Agg")

@@ -34,7 +34,7 @@ from sailnav.env.yacht_env import ENV_SOURCE, YachtEnv, resolve_scenario
 from sailnav.errors import ConfigError
 from sailnav.sim.simulate import Status
 
-__all__ = ["MAX_ENVS", "YachtVectorEnv", "reset_arguments"]
+__all__ = ["MAX_ENVS", "YachtVectorEnv", "check_count", "reset_arguments"]
 
 MAX_ENVS = 4096
 """The largest ``num_envs``."""
@@ -49,6 +49,15 @@ def _autoreset_mode(mode: object) -> AutoresetMode:
         allowed = ", ".join(repr(m.value) for m in AutoresetMode)
         raise ConfigError(f"{ENV_SOURCE}: key 'autoreset_mode': {mode!r}; allowed: {allowed}",
                           source=ENV_SOURCE, key="autoreset_mode") from None
+
+
+def check_count(key: str, value: object, hi: int, hi_text: str) -> int:
+    """``value`` as an int in ``[1, hi]``, else a :class:`ConfigError` naming ``key``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
+            or not 1 <= int(value) <= hi:
+        raise ConfigError(f"{ENV_SOURCE}: key {key!r}: {value!r}; allowed: an integer from "
+                          f"1 to {hi_text}", source=ENV_SOURCE, key=key)
+    return int(value)
 
 
 def reset_arguments(n: int, seed: int | list[int | None] | None,
@@ -112,11 +121,7 @@ class YachtVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 1, scenario: Any = "tacking_deterministic", *,
                  autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
                  **settings: Any):
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \
-                or not 1 <= int(num_envs) <= MAX_ENVS:
-            raise ConfigError(f"{ENV_SOURCE}: key 'num_envs': {num_envs!r}; allowed: an "
-                              f"integer from 1 to {MAX_ENVS}", source=ENV_SOURCE,
-                              key="num_envs")
+        check_count("num_envs", num_envs, MAX_ENVS, str(MAX_ENVS))
         if settings.get("render_mode") is not None:
             raise ConfigError(f"{ENV_SOURCE}: key 'render_mode': the vector environment does "
                               "not render; render a single environment", source=ENV_SOURCE,

@@ -20,9 +20,14 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from sailnav.env.vector import MAX_ENVS, YachtVectorEnv, _autoreset_mode, reset_arguments
-from sailnav.env.yacht_env import ENV_SOURCE, resolve_scenario
-from sailnav.errors import ConfigError
+from sailnav.env.vector import (
+    MAX_ENVS,
+    YachtVectorEnv,
+    _autoreset_mode,
+    check_count,
+    reset_arguments,
+)
+from sailnav.env.yacht_env import resolve_scenario
 
 __all__ = ["YachtAsyncVectorEnv"]
 
@@ -125,16 +130,8 @@ class YachtAsyncVectorEnv(VectorEnv):
                  workers: int = 2, context: str | None = None,
                  autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
                  **settings: Any):
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \
-                or not 1 <= int(num_envs) <= MAX_ENVS:
-            raise ConfigError(f"{ENV_SOURCE}: key 'num_envs': {num_envs!r}; allowed: an "
-                              f"integer from 1 to {MAX_ENVS}", source=ENV_SOURCE,
-                              key="num_envs")
-        if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) \
-                or not 1 <= int(workers) <= int(num_envs):
-            raise ConfigError(f"{ENV_SOURCE}: key 'workers': {workers!r}; allowed: an "
-                              f"integer from 1 to num_envs ({num_envs})", source=ENV_SOURCE,
-                              key="workers")
+        check_count("num_envs", num_envs, MAX_ENVS, str(MAX_ENVS))
+        check_count("workers", workers, int(num_envs), f"num_envs ({num_envs})")
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
         self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         sc = resolve_scenario(scenario)

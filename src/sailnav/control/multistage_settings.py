@@ -14,7 +14,8 @@ from typing import Annotated, Literal
 from pydantic import Field, model_validator
 
 from sailnav.control.branches import MAX_BRANCHES
-from sailnav.errors import ConfigError, validate_mapping
+from sailnav.control.settings import parse_table
+from sailnav.errors import ConfigError
 from sailnav.schema import Strict
 
 __all__ = ["MAX_TREE_BRANCHES", "MultistageSettings", "parse_multistage_settings"]
@@ -120,11 +121,4 @@ def parse_multistage_settings(data: dict | MultistageSettings | None,
     ConfigError
         Naming ``source``, the key and what is allowed.
     """
-    if data is None:
-        return MultistageSettings()
-    if isinstance(data, MultistageSettings):
-        return data
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: multistage settings must be a table, got "
-                          f"{type(data).__name__}", source=source)
-    return validate_mapping(MultistageSettings, data, source)
+    return parse_table(MultistageSettings, data, source, "multistage settings")

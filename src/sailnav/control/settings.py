@@ -16,7 +16,7 @@ from sailnav.errors import ConfigError, validate_mapping
 from sailnav.schema import Strict, bounded
 
 __all__ = ["MAX_ITER", "MAX_ITER_COLD", "QPSOLS", "SOLVERS", "ConstraintSettings",
-           "NMPCSettings", "TackSettings", "Weights", "parse_nmpc_settings"]
+           "NMPCSettings", "TackSettings", "Weights", "parse_nmpc_settings", "parse_table"]
 
 SOLVERS = ("sqpmethod", "fatrop", "ipopt", "rti")
 """``sqpmethod`` (SQP, exact Hessian convexified by eigenvalue clipping, QPs by ``qpsol``),
@@ -385,11 +385,21 @@ def parse_nmpc_settings(data: dict | NMPCSettings | None, source: str = "<settin
     ConfigError
         Naming ``source``, the key and what is allowed.
     """
+    return parse_table(NMPCSettings, data, source, "NMPC settings")
+
+
+def parse_table(model: type, data: object, source: str, what: str) -> object:
+    """``data`` as settings of type ``model``.
+
+    The defaults for ``None``, an instance as it is, a mapping validated
+    (:func:`sailnav.errors.validate_mapping`); anything else is a ConfigError naming
+    ``source`` and ``what`` the table holds.
+    """
     if data is None:
-        return NMPCSettings()
-    if isinstance(data, NMPCSettings):
+        return model()
+    if isinstance(data, model):
         return data
     if not isinstance(data, dict):
-        raise ConfigError(f"{source}: NMPC settings must be a table, got {type(data).__name__}",
+        raise ConfigError(f"{source}: {what} must be a table, got {type(data).__name__}",
                           source=source)
-    return validate_mapping(NMPCSettings, data, source)
+    return validate_mapping(model, data, source)

@@ -135,3 +135,27 @@ def test_forms_and_rules_build_and_solve():
         assert all(np.all(np.isfinite(u)) for u in rec["u"])
         assert rec["info"][-1].margins.shape[1] == len(
             [f for f in ("sway", "yaw_rate", "roll", "surge") if cons.get(f, True)])
+
+
+def test_margins_are_a_report_evaluated_when_read_not_inside_the_step(slow_leg):
+    """The margins along the plan are evaluated on first read (once), not in ``step``."""
+    ctrl = NMPC(model(), {"constraints": {}})
+    calls = []
+    mapped = ctrl._margin_map
+
+    def counting(*args):
+        calls.append(1)
+        return mapped(*args)
+
+    ctrl._margin_map = counting
+    ctrl.set_previous_input(slow_leg.u0)
+    _, info = ctrl.step(slow_leg.x0, 0.0, slow_leg.reference, slow_leg.wind)
+    assert info.success and not calls
+    first = info.margins
+    assert len(calls) == 1 and first.shape == (ctrl.horizon + 1, 4)
+    assert info.margins is first and len(calls) == 1  # kept, not evaluated again
+    again = margins_along(info.predicted, info.extra["plan_u"], slow_leg.wind,
+                          info.extra["signs"])
+    np.testing.assert_allclose(first, again, atol=1e-9)
+    info.margins = None  # an assigned value replaces a deferred one
+    assert info.margins is None and len(calls) == 1

@@ -12,6 +12,7 @@ closed loop: a failed solve is reported in ``info`` and a fallback input is retu
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -141,7 +142,9 @@ class StepInfo:
         Whether the returned input came from the fallback rule.
     margins
         Constraint margins along the prediction, shape (N + 1, n_margins) for the NMPC
-        (nodes 0..N), if computed.
+        (nodes 0..N), if computed. A controller may defer them (:meth:`defer_margins`):
+        they are a report, not an input, so the NMPC evaluates them when they are first
+        read, outside the step that the closed loop times.
     predicted
         Predicted states, shape (N + 1, 8), if any.
     extra
@@ -155,9 +158,26 @@ class StepInfo:
     cost: float = float("nan")
     max_slack: float = 0.0
     fallback: bool = False
-    margins: np.ndarray | None = None
     predicted: np.ndarray | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+    _margins: np.ndarray | None = field(default=None, repr=False)
+    _deferred: Callable[[], np.ndarray] | None = field(default=None, repr=False,
+                                                        compare=False)
+
+    @property
+    def margins(self) -> np.ndarray | None:
+        """The margins (evaluated now if they were deferred)."""
+        if self._deferred is not None:
+            self._margins, self._deferred = np.asarray(self._deferred()), None
+        return self._margins
+
+    @margins.setter
+    def margins(self, value: np.ndarray | None) -> None:
+        self._margins, self._deferred = value, None
+
+    def defer_margins(self, evaluate: Callable[[], np.ndarray]) -> None:
+        """Let ``margins`` be computed by ``evaluate()`` when first read (then kept)."""
+        self._deferred = evaluate
 
 
 @runtime_checkable

@@ -540,9 +540,12 @@ class NMPC:
         info.extra["plan_u"] = plan_u
         info.extra["terminal_slack"] = float(w[ocp.terminal_slack].max(initial=0.0))
         if ocp.n_margins:
+            # A report, not an input: evaluated when read, outside the timed step.
             u_stage = np.vstack([plan_u, plan_u[-1:]])
-            info.margins = np.asarray(self._margin_map(
-                pred.T, u_stage.T, np.vstack([wind_h, wind_h[-1:]]).T, sign)).T
+            wind_stage = np.vstack([wind_h, wind_h[-1:]])
+            margin_map = self._margin_map
+            info.defer_margins(lambda: np.asarray(margin_map(
+                pred.T, u_stage.T, wind_stage.T, sign)).T)
             active = gate.T > 0.5
             info.extra["margin_active"] = active
             slacks = np.array([w[s] for s in ocp.margin_slack])

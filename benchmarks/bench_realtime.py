@@ -10,7 +10,14 @@ Each run is ``sailnav.loop.run`` of a cell of ``studies/robustness.toml``: the c
 per controller:
 - ``loop`` is the whole step as the loop times it (sensing, reference, controller);
 - ``ctrl`` is the controller's ``step``;
-- ``nlp`` is the solver call alone.
+- ``nlp`` is the solver call alone;
+- ``ctrl cpu`` is the processor time of the controller's ``step`` in its thread: what the
+  step costs, without the time it waited for a core (on idle cores it is close to ``ctrl``;
+  when other jobs share the machine the wall-clock columns grow with the waiting, and this
+  one only with the sharing of caches and of a physical core by its hyperthreads).
+
+The load average and the share of processor time stolen by the host (``/proc/stat``,
+virtual machines) over the measurement are printed with the figures.
 
 The first run of each controller loads or builds its compiled solver; its first step is
 the cold start.
@@ -23,6 +30,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -49,6 +57,24 @@ def _stats(ms: np.ndarray) -> str:
             if ms.size else "   n/a")
 
 
+def _cpu_counters() -> list[int]:
+    """The aggregate ``cpu`` line of ``/proc/stat`` (empty where there is none)."""
+    try:
+        with open("/proc/stat") as fh:
+            return [int(v) for v in fh.readline().split()[1:]]
+    except (OSError, ValueError):
+        return []
+
+
+def _steal(before: list[int], after: list[int]) -> str:
+    """Stolen share of the processor time between two readings of ``/proc/stat``."""
+    if len(before) < 8 or len(after) < 8:
+        return "n/a"
+    d = [b - a for a, b in zip(before[:8], after[:8], strict=True)]
+    total = sum(d[:8])
+    return f"{100.0 * d[7] / total:.1f} %" if total > 0 else "n/a"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3)
@@ -60,10 +86,11 @@ def main() -> None:
     print(f"cells: {args.cells}; seeds 1..{args.seeds}; times in ms per step "
           "(median, p95, max)")
     print(f"{'controller':10s} {'steps':>6s} {'loop':>21s} {'ctrl':>21s} {'nlp':>21s} "
-          f"{'iter med':>8s} {'no fallback %':>13s} {'wall s':>7s}")
+          f"{'ctrl cpu':>21s} {'iter med':>8s} {'no fallback %':>13s} {'wall s':>7s}")
     for kind in args.controllers.split(","):
-        loop, ctrl, nlp, it, fb = [], [], [], [], []
-        t0 = time.perf_counter()
+        loop, ctrl, nlp, cpu, it, fb = [], [], [], [], [], []
+        t0, c0 = time.perf_counter(), _cpu_counters()
+        load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
         for cell in args.cells.split(","):
             sc = base.with_changes(**CELLS[cell], controller={"kind": kind})
             for seed in range(1, args.seeds + 1):
@@ -71,13 +98,17 @@ def main() -> None:
                 loop.append(d.step_time.values[:-1])
                 ctrl.append(d.solve_time.values[:-1])
                 nlp.append(d.solver_time.values[:-1])
+                cpu.append(d.cpu_time.values[:-1])
                 it.append(d.iterations.values[:-1])
                 fb.append(d.fallback.values[:-1])
-        loop, ctrl, nlp, it, fb = (np.concatenate(a) for a in (loop, ctrl, nlp, it, fb))
+        loop, ctrl, nlp, cpu, it, fb = (np.concatenate(a)
+                                        for a in (loop, ctrl, nlp, cpu, it, fb))
         ok = 100.0 * (1.0 - np.nanmean(fb))
+        load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
         print(f"{kind:10s} {len(loop):6d} {_stats(1e3 * loop):>21s} {_stats(1e3 * ctrl):>21s} "
-              f"{_stats(1e3 * nlp):>21s} {np.nanmedian(it):8.0f} {ok:13.2f} "
-              f"{time.perf_counter() - t0:7.1f}", flush=True)
+              f"{_stats(1e3 * nlp):>21s} {_stats(1e3 * cpu):>21s} {np.nanmedian(it):8.0f} "
+              f"{ok:13.2f} {time.perf_counter() - t0:7.1f}   (load {load0:.2f} -> "
+              f"{load1:.2f}, stolen {_steal(c0, _cpu_counters())})", flush=True)
     print("targets (aware): ctrl median <= 6, p95 <= 20, max < 100; nlp median <= 3; "
           ">= 99.5 % without fallback")
 

@@ -240,3 +240,13 @@ def test_online_replanning_run_tracks_the_reach(side_wind):
     lag = np.hypot(d.x - d.ref_x, d.y - d.ref_y).values[:-1]
     assert lag.max() < 0.05
     assert res.metrics["rmse_path"] < 0.5
+
+
+def test_controller_cpu_time_is_recorded_and_bounded_by_the_loops_wall_time(side_run):
+    """The step's processor time in its thread never exceeds the wall time around it."""
+    d = side_run.data
+    cpu, wall = d.cpu_time.values[:-1], d.step_time.values[:-1]
+    assert np.all(np.isfinite(cpu)) and np.all(cpu > 0.0)
+    assert np.all(cpu <= wall + 1e-4)  # the loop's window encloses the controller's step
+    m = side_run.metrics
+    assert m["cpu_ms_median"] == pytest.approx(1e3 * np.median(cpu))

@@ -20,7 +20,7 @@ from sailnav.study.study import run_study
 DATA = Path(__file__).parent / "data"
 TIMING = {"wall_time", "solve_ms_min", "solve_ms_median", "solve_ms_p95", "solve_ms_max",
           "step_ms_median", "step_ms_p95", "step_ms_max", "nlp_ms_median", "nlp_ms_p95",
-          "nlp_ms_max"}
+          "nlp_ms_max", "cpu_ms_median", "cpu_ms_p95", "cpu_ms_max"}
 
 
 def _deterministic(rec: dict) -> dict:

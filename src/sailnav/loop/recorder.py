@@ -53,6 +53,7 @@ class Recorder:
         self.max_slack = np.zeros(n_steps)
         self.cost = np.zeros(n_steps)
         self.step_time = np.zeros(n_steps)
+        self.cpu_time = np.full(n_steps, np.nan)
         self.leg = np.zeros(n_steps, dtype=int)
         self.pred_margin_min = np.full((n_steps, len(MARGIN_NAMES)), np.nan)
         self.predicted = np.full((n_steps, horizon + 1, 2), np.nan)
@@ -62,11 +63,13 @@ class Recorder:
     def add(self, t: float, x: np.ndarray, u: np.ndarray, wind: np.ndarray,
             wind_meas: np.ndarray, ref: np.ndarray, info: StepInfo,
             step_time: float = float("nan"), leg: int = 0,
-            x_est: np.ndarray | None = None) -> None:
+            x_est: np.ndarray | None = None, cpu_time: float = float("nan")) -> None:
         """Record one control step.
 
         ``step_time``: the whole step as the loop timed it; ``leg``: the mission leg sailed;
-        ``x_est``: the state the controller was given (default: the true state).
+        ``x_est``: the state the controller was given (default: the true state);
+        ``cpu_time``: the processor time of the controller's step in its thread (what the
+        step costs, without the time spent waiting for a core on a loaded machine).
         """
         k = self.n
         self.t[k] = t
@@ -84,6 +87,7 @@ class Recorder:
         self.max_slack[k] = info.max_slack
         self.cost[k] = info.cost
         self.step_time[k] = step_time
+        self.cpu_time[k] = cpu_time
         self.leg[k] = leg
         if info.predicted is not None:
             p_xy = np.asarray(info.predicted)[: self.predicted.shape[1], :2]
@@ -101,5 +105,6 @@ class Recorder:
         return {k: getattr(self, k)[:n] for k in (
             "t", "x", "x_est", "u", "wind", "wind_meas", "ref", "solve_time", "solver_time",
             "iterations",
-            "success", "fallback", "max_slack", "cost", "step_time", "leg", "pred_margin_min",
+            "success", "fallback", "max_slack", "cost", "step_time", "cpu_time", "leg",
+            "pred_margin_min",
             "predicted")} | {"decisions": list(self.decisions)}

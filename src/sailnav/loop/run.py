@@ -196,10 +196,13 @@ def run(scenario: Scenario, seed: int | None = None, *,
         if controller.wants_forecast:
             f = env.wind.forecast(t, t + dtc * np.arange(n_h))
             forecast = np.column_stack([np.ravel(f.speed), np.ravel(f.direction_to)])
+        cpu0 = time.thread_time()
         u, info = controller.step(x_est, t, ref, w_meas, forecast)
+        cpu = time.thread_time() - cpu0
         u = np.asarray(u, dtype=float)
         rec.add(t, x, u, w_true, w_meas, ref.sample([t])[0], info,
-                step_time=time.perf_counter() - step0, leg=legs.index, x_est=x_est)
+                step_time=time.perf_counter() - step0, leg=legs.index, x_est=x_est,
+                cpu_time=cpu)
         x, st, msg, t_stop = plant.advance(x, u, t, dtc)
         if progress is not None:
             progress(k + 1, n_steps)

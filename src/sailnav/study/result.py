@@ -243,6 +243,7 @@ class RunResult:
             solve_time=("time", pad(records["solve_time"])),
             solver_time=("time", pad(records.get("solver_time", np.full(n, np.nan)))),
             step_time=("time", pad(records.get("step_time", np.full(n, np.nan)))),
+            cpu_time=("time", pad(records.get("cpu_time", np.full(n, np.nan)))),
             leg=("time", np.append(np.asarray(records.get("leg", np.zeros(n)), dtype=int),
                                    int(leg_final))),
             iterations=("time", pad(records["iterations"])),
@@ -317,6 +318,7 @@ class RunResult:
         st, sp = st[np.isfinite(st)], sp[np.isfinite(sp)]
         nl = ds.solver_time.values[:-1] * 1e3 if "solver_time" in ds else np.full(len(dt), np.nan)
         nl = nl[np.isfinite(nl)]
+        cp = ds.cpu_time.values[:-1] * 1e3 if "cpu_time" in ds else np.full(len(dt), np.nan)
         m: dict[str, Any] = {
             "controller": controller,
             "status": self.status,
@@ -348,6 +350,7 @@ class RunResult:
             **_timing("solve_ms", st, with_min=True),
             **_timing("step_ms", sp),
             **_timing("nlp_ms", nl),
+            **_timing("cpu_ms", cp),
             "wall_time": float(wall_time),
         }
         for name in MARGIN_NAMES:

@@ -379,3 +379,26 @@ def test_lean_info_keeps_the_episode_and_the_expert_says_why_it_cannot_act(tacki
     expert = NMPCExpert(tacking)
     with pytest.raises(ValueError, match="expert_info"):
         expert(rb[-1][0], rb[-1][4])
+
+
+def test_multistage_expert_acts_with_the_scenario_tree(tacking):
+    """The scenario-tree NMPC as the expert: a valid action, the tree's first inputs equal."""
+    sc = tacking.with_changes(duration=1.0, controller={"kind": "multistage",
+                                                       "nmpc": {"jit": False}})
+    env = gym.make("sailnav/Yacht-v0", scenario=sc)
+    expert = NMPCExpert.from_env(env)
+    assert expert.controller.__class__.__name__ == "MultistageNMPC"
+    obs, info = env.reset(seed=3)
+    for _ in range(3):
+        a = expert(obs, info)
+        assert env.action_space.contains(a)
+        assert expert.last_info.success
+        # equal up to the violation an applied iterate may have (settings.accept_tol)
+        assert expert.last_info.extra["non_anticipativity"] <= \
+            expert.controller.settings.accept_tol
+        obs, *_, info = env.step(a)
+
+
+def test_expert_kind_outside_the_nmpcs_is_refused(tacking):
+    with pytest.raises(ValueError, match="'baseline', 'aware', 'multistage'"):
+        NMPCExpert(tacking, kind="los")

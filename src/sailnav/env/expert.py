@@ -1,6 +1,7 @@
 """The NMPC as an expert policy: ``action = expert(observation, info)``.
 
-The expert is the scenario's NMPC (``baseline`` or ``aware``, built and cached by
+The expert is the scenario's NMPC (``baseline``, ``aware`` or the wind-uncertainty
+``multistage`` controller, built and cached by
 :func:`sailnav.study.cache.controller`), fed what the loop feeds it: the estimated state,
 the measured wind, the reference and, when its settings ask for one, the wind forecast,
 all read from the environment's ``info``. It returns the normalised action of the
@@ -22,7 +23,11 @@ from sailnav.env.yacht_env import EnvSettings, resolve_scenario
 from sailnav.study import cache
 from sailnav.study.scenario import Scenario
 
-__all__ = ["NMPCExpert"]
+__all__ = ["EXPERT_KINDS", "NMPCExpert"]
+
+ExpertKind = Literal["baseline", "aware", "multistage"]
+EXPERT_KINDS: tuple[str, ...] = ("baseline", "aware", "multistage")
+"""The controller kinds an expert can be (every NMPC of :mod:`sailnav.control`)."""
 
 
 class NMPCExpert:
@@ -33,8 +38,9 @@ class NMPCExpert:
     scenario
         The environment's scenario (name, file or :class:`Scenario`).
     kind
-        ``"baseline"`` or ``"aware"``; default the scenario's controller (``"aware"`` when
-        the scenario sails with line-of-sight guidance).
+        ``"baseline"``, ``"aware"`` or ``"multistage"`` (the scenario tree of
+        ``[controller.multistage]``); default the scenario's controller (``"aware"`` when the
+        scenario sails with line-of-sight guidance).
     action, rudder_levels, sheet_levels
         The environment's action settings (:class:`sailnav.env.yacht_env.EnvSettings`).
 
@@ -47,15 +53,16 @@ class NMPCExpert:
     """
 
     def __init__(self, scenario: str | Path | Scenario,
-                 kind: Literal["baseline", "aware"] | None = None, *,
+                 kind: ExpertKind | None = None, *,
                  action: Literal["continuous", "discrete"] = "continuous",
                  rudder_levels: int = 5, sheet_levels: int = 5):
         sc = resolve_scenario(scenario)
         s = EnvSettings(action=action, rudder_levels=rudder_levels, sheet_levels=sheet_levels)
         if kind is None:
             kind = sc.controller.kind if sc.controller.kind != "los" else "aware"
-        if kind not in ("baseline", "aware"):
-            raise ValueError(f"kind must be 'baseline' or 'aware', got {kind!r}")
+        if kind not in EXPERT_KINDS:
+            raise ValueError(f"kind must be one of {', '.join(map(repr, EXPERT_KINDS))}, "
+                             f"got {kind!r}")
         if kind != sc.controller.kind:
             sc = sc.with_changes(controller={"kind": kind})
         self.scenario = sc
@@ -69,7 +76,7 @@ class NMPCExpert:
         self.inputs = np.zeros(2)
 
     @classmethod
-    def from_env(cls, env: Any, kind: Literal["baseline", "aware"] | None = None
+    def from_env(cls, env: Any, kind: ExpertKind | None = None
                  ) -> NMPCExpert:
         """The expert for a (possibly wrapped) :class:`~sailnav.env.yacht_env.YachtEnv`."""
         base = env.unwrapped

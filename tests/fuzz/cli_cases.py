@@ -353,6 +353,11 @@ def make_cli_case(command: str, ch: Any, ws: Workspace, cheap: bool = False) -> 
                         ("--start", ["1.5", "0", "1"]), ("--dt", ["0.05"]), ("--seed", ["1"])):
             if ch.choice((False, False, True)):
                 args.append((flag, v))
+        if ch.choice((False, False, False, True)):  # the deadline objective and its flags
+            args += [("--objective", ["deadline"]), ("--deadline", ["20"])]
+            for flag, v in (("--horizon", ["25"]), ("--store-every", ["5"])):
+                if ch.choice((False, True)):
+                    args.append((flag, v))
         argv = ["plan", *pos, *_mutate_args(args, ch, notes)]
         if ch.choice((True, True, True, False)):
             argv.append("--no-figures")

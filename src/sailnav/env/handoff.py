@@ -7,13 +7,15 @@ back. Two kinds share one interface (:meth:`send` and :meth:`wait` on the caller
 - :class:`SharedLink` (``handoff="shared"``): the command code and a sequence number in a
   small shared ``int64`` block, the same for the reply, and one ``multiprocessing``
   semaphore per direction. The waiting side reads the other side's sequence number in a
-  loop for up to ``spin`` seconds (no system call, no sleep: the fast path when the other
-  process is running on another core), then blocks on the semaphore, so an idle env does
-  not hold a core. The semaphore is released on every post and acquired on every wait, so
-  it stays the one source of truth; the sequence number only says when acquiring it will
-  not sleep. A payload (the seeds and options of a reset, an info dict that is not the
-  lean one, a traceback) goes through a pipe, sent after the post, so a large payload can
-  never block a side that has not yet been told to read it.
+  loop for up to ``spin`` seconds (no sleep: the fast path when the other process is
+  running on another core; each turn of the loop yields the core with ``sched_yield``, so
+  on a busy machine the process it waits for, or another job, can run instead), then
+  blocks on the semaphore, so an idle env does not hold a core. The semaphore is released
+  on every post and acquired on every wait, so it stays the one source of truth; the
+  sequence number only says when acquiring it will not sleep. A payload (the seeds and
+  options of a reset, an info dict that is not the lean one, a traceback) goes through a
+  pipe, sent after the post, so a large payload can never block a side that has not yet
+  been told to read it.
 - :class:`PipeLink` (``handoff="pipe"``): every command and reply pickled through a pipe.
 
 Every wait on the caller's side has a time-out (``timeout`` seconds, then
@@ -26,6 +28,7 @@ worker exits (the workers are also daemon processes, ended when the parent exits
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import time
 from typing import Any
 
@@ -47,6 +50,13 @@ _BLOCK = 16
 
 class WorkerLost(RuntimeError):
     """A worker process ended while the caller waited for its reply."""
+
+
+def yield_core() -> None:
+    """Let another runnable process have this core (a no-op where the OS has no call)."""
+    sched_yield = getattr(os, "sched_yield", None)
+    if sched_yield is not None:
+        sched_yield()
 
 
 def _parent_alive() -> bool:
@@ -93,6 +103,7 @@ class SharedLink:
         while ctrl[index] != seq:
             if clock() > end:
                 return
+            yield_core()
 
     @staticmethod
     def _post(ctrl: Any, at: int, seq: int, code: int, has_payload: bool, sem: Any) -> None:

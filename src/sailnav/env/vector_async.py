@@ -40,7 +40,7 @@ from sailnav.errors import ConfigError
 
 __all__ = ["DEFAULT_SPIN", "DEFAULT_TIMEOUT", "MAX_SPIN", "YachtAsyncVectorEnv"]
 
-DEFAULT_SPIN = 2e-3
+DEFAULT_SPIN = 1e-3
 """Seconds a wait spins on the shared sequence number before it blocks (``spin``)."""
 
 MAX_SPIN = 1.0
@@ -213,6 +213,7 @@ class YachtAsyncVectorEnv(VectorEnv):
         self._links: list[SharedLink | PipeLink] = []
         self._procs: list[Any] = []
         self._local: YachtVectorEnv | None = None
+        self._broken, self.timeout = False, DEFAULT_TIMEOUT
         check_count("num_envs", num_envs, MAX_ENVS, str(MAX_ENVS))
         check_count("workers", workers, int(num_envs), f"num_envs ({num_envs})")
         _check_setting("inline", inline, isinstance(inline, bool), "True or False")
@@ -263,7 +264,6 @@ class YachtAsyncVectorEnv(VectorEnv):
             self._local_views = _views(buffers, lo, hi)
         self._remote = slices[1:] if inline else slices
         self._slices = slices
-        self._broken = False
         self.closed = False
         try:
             for lo, hi in self._remote:
@@ -381,8 +381,12 @@ class YachtAsyncVectorEnv(VectorEnv):
         return [p.pid for p in self._procs]
 
     def close_extras(self, **kwargs: Any) -> None:
-        """Stop the workers (a worker that does not answer within 5 s is terminated)."""
-        wait = min(self.timeout, 5.0) if hasattr(self, "timeout") else 5.0
+        """Stop the workers: a close command each, then ``terminate`` for any still alive.
+
+        A worker is terminated at once when the env is broken (a time-out or a lost
+        worker), else when it has not ended within 5 s (or ``timeout``, if shorter).
+        """
+        wait = min(self.timeout, 5.0)
         for j, (link, proc) in enumerate(zip(self._links, self._procs, strict=True)):
             if self._broken or proc.exitcode is not None:
                 continue
@@ -392,10 +396,11 @@ class YachtAsyncVectorEnv(VectorEnv):
             except (OSError, EOFError, TimeoutError, RuntimeError):
                 pass
         for proc in self._procs:
-            proc.join(timeout=wait)
+            if not self._broken:
+                proc.join(timeout=wait)
             if proc.is_alive():
                 proc.terminate()
-                proc.join(timeout=wait)
+            proc.join(timeout=wait)
         for link in self._links:
             link.close()
         if self._local is not None:

@@ -8,17 +8,23 @@ with the same settings (the lean info, as the vector environments use by default
 
 Reported: the single env (default and lean info), the plant's step alone, gymnasium's
 ``SyncVectorEnv(2)`` and ``AsyncVectorEnv(2)`` (its options with ``--explore``), the batched
-``YachtVectorEnv`` (one process) and ``YachtAsyncVectorEnv`` (2 worker processes, a batch
-each) for 2, 8 and 32 boats, and the NMPC expert's step. The load average is printed with
-each scenario: the machine is shared, and the multi-process figures depend on idle cores;
-each vector figure is a median of rounds, each round divided by the single env measured
-just before and after it.
+``YachtVectorEnv`` (one process) and ``YachtAsyncVectorEnv`` over 2 processes for 2, 8 and
+32 boats with each hand-off (``ASYNC_VARIANTS``: pickled messages through pipes, 2 worker
+processes; the shared-memory hand-off spinning then blocking, and blocking at once, 2
+worker processes; the caller stepping the first batch itself next to 1 worker process,
+spinning then blocking, and blocking at once), and the NMPC expert's step. The load
+average is printed with each scenario: the machine is shared, and the multi-process
+figures depend on idle cores; each vector figure is a median of rounds, each round
+divided by the single env measured just before and after it.
 
 ``--profile`` prints where ``AsyncVectorEnv(2)``'s step goes instead: the env's step, the
 pickling of its result, gymnasium's info merging, the shared-memory copies, the step of an
 ``AsyncVectorEnv`` of envs that do nothing, and the time inside the workers' ``step``.
 
-Usage: ``python benchmarks/bench_env.py [--explore] [--quick] [--no-expert] [--profile]``
+``--async-only`` prints the single env and the ``YachtAsyncVectorEnv`` lines only.
+
+Usage: ``python benchmarks/bench_env.py [--explore] [--quick] [--no-expert] [--profile]
+[--async-only]``
 """
 
 from __future__ import annotations
@@ -100,6 +106,16 @@ GYM_ASYNC_OPTIONS = [
 BEST_GYM_ASYNC = {"shared_memory": True, "context": "fork"}
 
 
+ASYNC_VARIANTS = [
+    ("pipe, 2 workers", {"handoff": "pipe", "inline": False}),
+    ("shared, spin then block, 2 workers", {"handoff": "shared", "inline": False}),
+    ("shared, block at once, 2 workers", {"handoff": "shared", "inline": False, "spin": 0.0}),
+    ("inline + 1 worker, shared, spin then block", {"handoff": "shared", "inline": True}),
+    ("inline + 1 worker, shared, block at once", {"handoff": "shared", "inline": True,
+                                                  "spin": 0.0}),
+]
+
+
 def expert_step(scenario, n=100):
     env = gym.make("sailnav/Yacht-v0", scenario=scenario)
     expert = NMPCExpert.from_env(env)
@@ -146,7 +162,7 @@ def _line(label, figures, target=None):
           flush=True)
 
 
-def scenario_report(sc, explore, n, rounds):
+def scenario_report(sc, explore, n, rounds, async_only=False):
     print(f"== {sc} ({_load()})", flush=True)
     full, plant_us, mode = single_rate(sc, n)
     lean, _, _ = single_rate(sc, n, **LEAN)
@@ -155,23 +171,25 @@ def scenario_report(sc, explore, n, rounds):
           f"plant step {plant_us:.1f} us ({mode})", flush=True)
     print(f"  vector envs, boat-steps/s, median of {rounds} rounds, x the lean single env "
           "measured around each [range of the rounds]:", flush=True)
-    _line("gymnasium SyncVectorEnv(2)",
-          paired(sc, lambda: gym_vector(sc, "sync", **LEAN), n, rounds))
-    options = GYM_ASYNC_OPTIONS if explore else [
-        (", ".join(f"{k}={v}" for k, v in BEST_GYM_ASYNC.items()), BEST_GYM_ASYNC, {})]
-    for label, vkw, extra in options:
-        kw = {**LEAN, **extra}
-        _line(f"gymnasium AsyncVectorEnv(2), {label}",
-              paired(sc, lambda vkw=vkw, kw=kw: gym_vector(sc, "async", vkw, **kw), n,
-                     rounds), 1.6)
+    if not async_only:
+        _line("gymnasium SyncVectorEnv(2)",
+              paired(sc, lambda: gym_vector(sc, "sync", **LEAN), n, rounds))
+        options = GYM_ASYNC_OPTIONS if explore else [
+            (", ".join(f"{k}={v}" for k, v in BEST_GYM_ASYNC.items()), BEST_GYM_ASYNC, {})]
+        for label, vkw, extra in options:
+            kw = {**LEAN, **extra}
+            _line(f"gymnasium AsyncVectorEnv(2), {label}",
+                  paired(sc, lambda vkw=vkw, kw=kw: gym_vector(sc, "async", vkw, **kw), n,
+                         rounds), 1.6)
+        for b in BOATS:
+            _line(f"YachtVectorEnv({b}), 1 process",
+                  paired(sc, lambda b=b: YachtVectorEnv(b, sc), n, rounds),
+                  1.6 if b == 2 else None)
     for b in BOATS:
-        _line(f"YachtVectorEnv({b}), 1 process",
-              paired(sc, lambda b=b: YachtVectorEnv(b, sc), n, rounds),
-              1.6 if b == 2 else None)
-    for b in BOATS:
-        _line(f"YachtAsyncVectorEnv({b}), 2 processes",
-              paired(sc, lambda b=b: YachtAsyncVectorEnv(b, sc, workers=2), n, rounds),
-              1.6 if b == 2 else None)
+        for label, kw in ASYNC_VARIANTS:
+            _line(f"YachtAsyncVectorEnv({b}), {label}",
+                  paired(sc, lambda b=b, kw=kw: YachtAsyncVectorEnv(b, sc, workers=2, **kw),
+                         n, rounds), 1.6 if b == 2 else None)
     print(f"  ({_load()})", flush=True)
 
 
@@ -285,6 +303,8 @@ def main():
                     help="every AsyncVectorEnv option, not only the best")
     ap.add_argument("--quick", action="store_true", help="fewer steps per figure")
     ap.add_argument("--no-expert", action="store_true", help="skip the NMPC expert's step")
+    ap.add_argument("--async-only", action="store_true",
+                    help="only the single env and the YachtAsyncVectorEnv variants")
     ap.add_argument("--profile", action="store_true",
                     help="only the breakdown of AsyncVectorEnv(2)'s step")
     args = ap.parse_args()
@@ -293,7 +313,7 @@ def main():
         return
     n, rounds = (2000, 1) if args.quick else (4000, 3)
     for sc in SCENARIOS:
-        scenario_report(sc, args.explore, n, rounds)
+        scenario_report(sc, args.explore, n, rounds, args.async_only)
     if not args.no_expert:
         med, p95 = expert_step(SCENARIOS[0])
         print(f"== NMPC expert ({SCENARIOS[0]}): median {med:.1f} ms, p95 {p95:.1f} ms "

@@ -19,7 +19,8 @@ divided by the single env measured just before and after it.
 
 ``--profile`` prints where ``AsyncVectorEnv(2)``'s step goes instead: the env's step, the
 pickling of its result, gymnasium's info merging, the shared-memory copies, the step of an
-``AsyncVectorEnv`` of envs that do nothing, and the time inside the workers' ``step``.
+``AsyncVectorEnv`` of envs that do nothing, the time inside the workers' ``step``, and
+the round trip of ``YachtAsyncVectorEnv``'s hand-offs to a worker that does nothing.
 
 ``--async-only`` prints the single env and the ``YachtAsyncVectorEnv`` lines only.
 
@@ -40,7 +41,7 @@ from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv
 import sailnav.env  # noqa: F401  (registers sailnav/Yacht-v0)
 from sailnav.env import NMPCExpert
 from sailnav.env.vector import YachtVectorEnv
-from sailnav.env.vector_async import YachtAsyncVectorEnv
+from sailnav.env.vector_async import DEFAULT_SPIN, YachtAsyncVectorEnv
 
 SCENARIOS = ("tacking_deterministic", "tacking_stochastic_waves")
 BOATS = (2, 8, 32)
@@ -252,6 +253,42 @@ def _async_step_us(fns, timed=False, n=2000):
         vec.close()
 
 
+def _echo(link):
+    """A worker that answers every command at once (the hand-off's own cost)."""
+    link.attach()
+    link.reply(0)
+    while (got := link.receive()) is not None:
+        link.reply(0)
+        if got[0] == 3:
+            return
+
+
+def link_round_trip_us(handoff, spin, n=5000):
+    """Median of 5 batches: microseconds per command and reply of an empty worker."""
+    import multiprocessing as mp
+
+    from sailnav.env.handoff import make_link
+
+    ctx = mp.get_context("fork")
+    link = make_link(handoff, ctx, spin)
+    proc = ctx.Process(target=_echo, args=(link,), daemon=True)
+    proc.start()
+    link.started()
+    link.wait(proc, 0, 60.0)
+    batches = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(n // 5):
+            link.send(1)
+            link.wait(proc, 0, 60.0)
+        batches.append((time.perf_counter() - t0) / (n // 5) * 1e6)
+    link.send(3)
+    link.wait(proc, 0, 60.0)
+    proc.join(5)
+    link.close()
+    return float(np.median(batches))
+
+
 def profile(sc):
     """Where the time of AsyncVectorEnv(2)'s step goes (printed, in us per step)."""
     import pickle
@@ -288,6 +325,12 @@ def profile(sc):
     empty, _ = _async_step_us([_Empty, _Empty])
     print(f"  AsyncVectorEnv(2) of an env that does nothing: {empty:.0f} us per step "
           "(pipes, wake-ups, its own bookkeeping)", flush=True)
+    for label, handoff, spin in (("pipe", "pipe", 0.0),
+                                 ("shared, spin then block", "shared", DEFAULT_SPIN),
+                                 ("shared, block at once", "shared", 0.0)):
+        print(f"  YachtAsyncVectorEnv's hand-off alone ({label}): "
+              f"{link_round_trip_us(handoff, spin):.1f} us per command and reply of a "
+              "worker that does nothing", flush=True)
     for kw in (LEAN, {}):
         fns = [lambda kw=kw: _Timed(gym.make("sailnav/Yacht-v0", scenario=sc, **kw))
                for _ in range(2)]

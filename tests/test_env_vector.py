@@ -292,3 +292,28 @@ def test_fast_limit_check_agrees_with_the_plants_limits():
     x, status, _msg, t_stop = first_violation(lim, np.zeros(8), sub, 1.0, 0.05, 1.2)
     assert status is Status.CAPSIZED and t_stop == pytest.approx(1.1)
     np.testing.assert_array_equal(x, sub[1])
+
+
+def test_the_batched_plants_screen_passes_only_boats_within_the_limits():
+    from sailnav.env.batch_plant import clear_of_limits
+    from sailnav.env.plant import within_limits
+    from sailnav.sim.simulate import Limits
+
+    lim = Limits(max_heel_deg=30.0)
+    screen = clear_of_limits(lim)
+    rng = np.random.default_rng(1)
+    xs = rng.normal(0.0, 1.0, (2000, 4, 8)) * [3000, 3000, 0.3, 3, 8, 8, 3, 3]
+    xs[::37, 2, 5] = np.nan
+    xs[::41, 1, 6] = -np.inf
+    xs[::43, 3, 3] = np.inf  # the heading has no limit, but must be finite
+    exact = within_limits(lim, xs)
+    passed = screen(xs)
+    assert not (passed & ~exact).any()  # never passes a boat outside a limit
+    assert passed.sum() >= 0.9 * exact.sum() > 200  # and lets most of the others through
+    # on a limit's edge: a heel of 30 deg is within (Limits.check: heel > 30 fails), a
+    # speed just above 25 m/s is not; the screen leaves both to the exact check
+    edge = np.zeros((2, 4, 8))
+    edge[0, :, 2] = np.radians(30.0)
+    edge[1, :, 4], edge[1, :, 5] = 15.0, 20.0 * (1 + 1e-15)
+    assert list(within_limits(lim, edge)) == [True, False]
+    assert not screen(edge).any()

@@ -5,11 +5,16 @@ same interval function (:func:`sailnav.env.plant.interval_function`, the model's
 ``rk4`` ``mapaccum``-ed over the sub-steps), mapped over the boats with
 ``casadi.Function.map`` and called through one buffer bound to NumPy arrays, so every boat
 is integrated by the same compiled code as the single environment's plant, bit for bit.
-The limits are checked for all boats at once (:func:`sailnav.env.plant.within_limits`);
-a boat that fails the fast check is checked sub-step by sub-step as the single plant does.
+The limits are checked for all boats at once: first a screen that can only pass boats
+clear of every limit (:func:`clear_of_limits`), then, for a boat it does not pass,
+:func:`sailnav.env.plant.within_limits` (the single plant's fast check), and for a boat
+that fails that, sub-step by sub-step as the single plant does. The screen is
+conservative, so the outcome is the single plant's whichever check decides.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 
@@ -17,7 +22,37 @@ from sailnav.env.plant import first_violation, interval_function, within_limits
 from sailnav.model.yacht import YachtModel
 from sailnav.sim.simulate import Limits, Status
 
-__all__ = ["BatchPlant"]
+__all__ = ["BatchPlant", "clear_of_limits"]
+
+_MARGIN = 1e-9
+"""The screen's relative margin below each limit (far above rounding)."""
+
+
+def clear_of_limits(limits: Limits) -> Any:
+    """A screen ``xs (n_boats, n_sub, 8) -> (n_boats,) bool`` passing only safe boats.
+
+    A boat passes when every sub-step's state is finite and, with a relative margin of
+    :data:`_MARGIN`, below every limit of :meth:`sailnav.sim.simulate.Limits.check`,
+    bounded from the per-boat maxima of ``|x|`` over the sub-steps (the rates and the heel
+    compared in radians, the speed and the distance as the ``hypot`` of the maxima of
+    their components, which bounds every sub-step's). A boat that passes is within the
+    limits by :func:`~sailnav.env.plant.within_limits` too; one that does not may still
+    be, and is checked by it. Fewer NumPy calls than ``within_limits``.
+    """
+    big = np.finfo(float).max  # a finite bound: an infinite or NaN state never passes
+    keep = 1.0 - _MARGIN
+    rate = np.deg2rad(limits.max_rate_deg_s) * keep
+    thr = np.array([big, big, np.deg2rad(limits.max_heel_deg) * keep, big, big, big,
+                    rate, rate])
+    thr2 = np.array([limits.max_radius * keep, limits.max_speed * keep])
+
+    def screen(xs: np.ndarray) -> np.ndarray:
+        m = np.abs(xs).max(axis=1)
+        # columns (0, 4) and (1, 5): (x, u) and (y, v), so hypot gives (distance, speed)
+        return (m <= thr).all(axis=1) & (np.hypot(m[:, 0:5:4], m[:, 1:6:4]) <= thr2).all(
+            axis=1)
+
+    return screen
 
 
 class BatchPlant:
@@ -58,6 +93,7 @@ class BatchPlant:
         self._u = slice(nx, nx + nu)
         self._f = slice(nx + nu, n_par - 1)
         self.forcing_size = n_par - 1 - (nx + nu)
+        self._clear = clear_of_limits(limits)
 
     def advance(self, x: np.ndarray, u: np.ndarray, forcing: np.ndarray, k: np.ndarray
                 ) -> tuple[np.ndarray, list[tuple[int, Status, str, float]]]:
@@ -89,7 +125,11 @@ class BatchPlant:
         xs = self._res
         x_next = xs[:, -1, :].copy()
         stops: list[tuple[int, Status, str, float]] = []
-        ok = within_limits(self.limits, xs)
+        ok = self._clear(xs)
+        if ok.all():
+            return x_next, stops
+        rest = np.flatnonzero(~ok)
+        ok[rest] = within_limits(self.limits, xs[rest])
         if ok.all():
             return x_next, stops
         for i in np.flatnonzero(~ok):

@@ -171,8 +171,8 @@ class YachtVectorEnv(VectorEnv):
         self._wind0: np.ndarray | None = None
         self._noise: np.ndarray | None = None
         self._obs = np.zeros((n, *self.single_observation_space.shape), dtype=np.float32)
-        self._all_true = np.ones(n, dtype=bool)
         self._boats = np.arange(n)
+        self._no_rows = np.zeros(0, dtype=np.int64)
 
     # ------------------------------------------------------------------ episodes
     def reset(self, *, seed: int | list[int | None] | None = None,
@@ -242,7 +242,8 @@ class YachtVectorEnv(VectorEnv):
         terminated = np.zeros(n, dtype=bool)
         truncated = np.zeros(n, dtype=bool)
         reset_rows = np.flatnonzero(self._autoreset) \
-            if self.autoreset_mode is AutoresetMode.NEXT_STEP else np.zeros(0, dtype=int)
+            if self.autoreset_mode is AutoresetMode.NEXT_STEP and self._autoreset.any() \
+            else self._no_rows
         if self.autoreset_mode is AutoresetMode.DISABLED and self._ended.any():
             raise RuntimeError(f"boats {np.flatnonzero(self._ended).tolist()} have ended: "
                                "reset them (options={'reset_mask': ...}) first")
@@ -251,7 +252,7 @@ class YachtVectorEnv(VectorEnv):
             stepped[reset_rows] = False
             rows = np.flatnonzero(stepped)
         else:
-            rows = np.arange(n)
+            rows = self._boats
         if rows.size:
             self._advance(rows, self._inputs(actions, rows), rewards, terminated, truncated)
         obs, infos = self._observe(rows)
@@ -383,8 +384,9 @@ class YachtVectorEnv(VectorEnv):
             infos = {"t": self._k * self.dt, "seed": self._seed.copy(),
                      "leg": self._leg.copy(), "distance": self._dist.copy(),
                      "status": self._status.copy()}
-            for key in list(infos):
-                infos["_" + key] = self._all_true.copy()
+            masks = np.ones((len(infos), n), dtype=bool)  # one allocation, a row per key
+            for j, key in enumerate(list(infos)):
+                infos["_" + key] = masks[j]
             return obs, infos
         obs = self._obs.copy()
         infos: dict[str, Any] = {}
@@ -411,7 +413,9 @@ class YachtVectorEnv(VectorEnv):
         vec[:, 9] = w[:, 0]
         np.sin(w[:, 1], out=vec[:, 10])
         np.cos(w[:, 1], out=vec[:, 11])
-        return np.clip(vec, self._obs_low, self._obs_high, out=vec).astype(np.float32)
+        # np.clip's values, fewer calls
+        np.maximum(vec, self._obs_low, out=vec)
+        return np.minimum(vec, self._obs_high, out=vec).astype(np.float32)
 
     def _sync_boat(self, i: int) -> None:
         """Hand the vector's state of boat ``i`` to its environment (for its own code)."""

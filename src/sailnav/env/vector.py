@@ -173,6 +173,7 @@ class YachtVectorEnv(VectorEnv):
         self._obs = np.zeros((n, *self.single_observation_space.shape), dtype=np.float32)
         self._boats = np.arange(n)
         self._no_rows = np.zeros(0, dtype=np.int64)
+        self._info_masks = np.ones((5, n), dtype=bool)  # the lean info's five keys
 
     # ------------------------------------------------------------------ episodes
     def reset(self, *, seed: int | list[int | None] | None = None,
@@ -384,7 +385,7 @@ class YachtVectorEnv(VectorEnv):
             infos = {"t": self._k * self.dt, "seed": self._seed.copy(),
                      "leg": self._leg.copy(), "distance": self._dist.copy(),
                      "status": self._status.copy()}
-            masks = np.ones((len(infos), n), dtype=bool)  # one allocation, a row per key
+            masks = self._info_masks.copy()  # one allocation, a row per key
             for j, key in enumerate(list(infos)):
                 infos["_" + key] = masks[j]
             return obs, infos

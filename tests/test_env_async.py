@@ -296,3 +296,25 @@ def test_bad_arguments_name_the_key(kwargs, key):
     with pytest.raises(ConfigError) as err:
         YachtAsyncVectorEnv(2, "tacking_deterministic", **kwargs)
     assert err.value.key == key and "sailnav/Yacht-v0" in str(err.value)
+
+
+# ------------------------------------------------------------------ the shared info
+def test_the_shared_info_holds_the_lean_info_and_refuses_any_other(short):
+    from sailnav.env.shared_info import SharedInfo
+
+    vec = YachtVectorEnv(3, short)
+    vec.reset(seed=0)
+    info = vec.step(np.zeros((3, 2), dtype=np.float32))[4]
+    info["status"][1] = "capsized"
+    info["_leg"][2] = False
+    shared = SharedInfo(5, mp.get_context())
+    assert shared.put(info, 2, 5)
+    _same(shared.get(2, 5), info)
+    attached = SharedInfo(5, buffers=shared.buffers)  # a worker's view of the same memory
+    _same(attached.get(2, 5), info)
+    assert list(shared.get()["seed"][2:]) == [0, 1, 2]
+    refused = [{**info, "x_est": np.zeros((3, 8))},
+               {**info, "t": info["t"].astype(np.float32)},
+               {**info, "status": np.array(["running", "sinking", "running"], dtype=object)},
+               {k: v for k, v in info.items() if k != "_t"}]
+    assert not any(shared.put(r, 2, 5) for r in refused)

@@ -47,10 +47,11 @@ def clear_of_limits(limits: Limits) -> Any:
     thr2 = np.array([limits.max_radius * keep, limits.max_speed * keep])
 
     def screen(xs: np.ndarray) -> np.ndarray:
-        m = np.abs(xs).max(axis=1)
+        # the ufuncs' reductions directly: the ndarray methods add a Python call each
+        m = np.maximum.reduce(np.abs(xs), axis=1)
         # columns (0, 4) and (1, 5): (x, u) and (y, v), so hypot gives (distance, speed)
-        return (m <= thr).all(axis=1) & (np.hypot(m[:, 0:5:4], m[:, 1:6:4]) <= thr2).all(
-            axis=1)
+        return np.logical_and.reduce(m <= thr, axis=1) & np.logical_and.reduce(
+            np.hypot(m[:, 0:5:4], m[:, 1:6:4]) <= thr2, axis=1)
 
     return screen
 

@@ -32,6 +32,7 @@ _NUMERIC = {"t": np.dtype(np.float64), "seed": np.dtype(np.int64),
 _CODE = {name: i for i, name in enumerate(STATUS_NAMES)}
 _NAMES = np.array(STATUS_NAMES, dtype=object)
 _MASKS = tuple("_" + key for key in LEAN_KEYS)
+_KEYS = frozenset((*LEAN_KEYS, *_MASKS))
 
 
 def _raw(ctx: Any, nbytes: int) -> Any:
@@ -75,29 +76,30 @@ class SharedInfo:
             buffers in an unspecified state for those rows (the caller must then be given
             ``info`` itself).
         """
-        if len(info) != 2 * len(LEAN_KEYS):
+        if info.keys() != _KEYS:
             return False
         m = hi - lo
         for key, dt in _NUMERIC.items():
-            value = info.get(key)
+            value = info[key]
             if not (isinstance(value, np.ndarray) and value.dtype == dt
                     and value.shape == (m,)):
                 return False
-        status = info.get("status")
-        if not (isinstance(status, np.ndarray) and status.shape == (m,)):
-            return False
-        codes = [_CODE.get(s) for s in status.tolist()]
-        if None in codes:
-            return False
-        for j, key in enumerate(_MASKS):
-            mask = info.get(key)
+        for key in _MASKS:
+            mask = info[key]
             if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_
                     and mask.shape == (m,)):
                 return False
-            self._masks[j, lo:hi] = mask
+        status = info["status"]
+        if not (isinstance(status, np.ndarray) and status.shape == (m,)):
+            return False
+        try:
+            codes = [_CODE[s] for s in status.tolist()]
+        except (KeyError, TypeError):
+            return False
         for key, value in self._values.items():
             value[lo:hi] = info[key]
         self._codes[lo:hi] = codes
+        self._masks[:, lo:hi] = [info[key] for key in _MASKS]
         return True
 
     def get(self, lo: int = 0, hi: int | None = None) -> dict[str, Any]:
@@ -105,6 +107,7 @@ class SharedInfo:
         hi = self.n if hi is None else hi
         out: dict[str, Any] = {key: value[lo:hi].copy() for key, value in self._values.items()}
         out["status"] = _NAMES[self._codes[lo:hi]]
+        masks = self._masks[:, lo:hi].copy()  # one copy, a row per key
         for j, key in enumerate(_MASKS):
-            out[key] = self._masks[j, lo:hi].copy()
+            out[key] = masks[j]
         return out

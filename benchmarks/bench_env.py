@@ -20,7 +20,8 @@ divided by the single env measured just before and after it.
 ``--profile`` prints where ``AsyncVectorEnv(2)``'s step goes instead: the env's step, the
 pickling of its result, gymnasium's info merging, the shared-memory copies, the step of an
 ``AsyncVectorEnv`` of envs that do nothing, the time inside the workers' ``step``, and
-the round trip of ``YachtAsyncVectorEnv``'s hand-offs to a worker that does nothing.
+the round trip of ``YachtAsyncVectorEnv``'s hand-offs to a worker that does nothing, and
+where the step of ``YachtAsyncVectorEnv(2)`` with the caller stepping boat 0 goes.
 
 ``--async-only`` prints the single env and the ``YachtAsyncVectorEnv`` lines only.
 
@@ -289,6 +290,36 @@ def link_round_trip_us(handoff, spin, n=5000):
     return float(np.median(batches))
 
 
+def inline_breakdown(sc, spin, n=3000):
+    """YachtAsyncVectorEnv(2), inline: us per step, in the caller's batch, waiting."""
+    vec = YachtAsyncVectorEnv(2, sc, workers=2, inline=True, spin=spin)
+    spent = {"batch": 0.0, "wait": 0.0}
+    batch_step, collect = vec._local.step, vec._collect
+
+    def timed(key, fn):
+        def call(*args):
+            t0 = time.perf_counter()
+            out = fn(*args)
+            spent[key] += time.perf_counter() - t0
+            return out
+        return call
+
+    vec._local.step, vec._collect = timed("batch", batch_step), timed("wait", collect)
+    try:
+        vec.reset(seed=1)
+        actions = np.random.default_rng(0).uniform(-1, 1, (n + 50, 2, 2)).astype(np.float32)
+        for a in actions[:50]:
+            vec.step(a)
+        spent.update(batch=0.0, wait=0.0)
+        t0 = time.perf_counter()
+        for a in actions[50:]:
+            vec.step(a)
+        total = time.perf_counter() - t0
+    finally:
+        vec.close()
+    return total / n * 1e6, spent["batch"] / n * 1e6, spent["wait"] / n * 1e6
+
+
 def profile(sc):
     """Where the time of AsyncVectorEnv(2)'s step goes (printed, in us per step)."""
     import pickle
@@ -331,6 +362,11 @@ def profile(sc):
         print(f"  YachtAsyncVectorEnv's hand-off alone ({label}): "
               f"{link_round_trip_us(handoff, spin):.1f} us per command and reply of a "
               "worker that does nothing", flush=True)
+    for label, spin in (("spin then block", DEFAULT_SPIN), ("block at once", 0.0)):
+        total, batch, wait = inline_breakdown(sc, spin)
+        print(f"  YachtAsyncVectorEnv(2), inline + 1 worker, {label}: {total:.0f} us per step; "
+              f"the caller's own batch {batch:.0f} us, waiting for the worker {wait:.0f} us, "
+              f"the rest (hand-off, info, copies) {total - batch - wait:.0f} us", flush=True)
     for kw in (LEAN, {}):
         fns = [lambda kw=kw: _Timed(gym.make("sailnav/Yacht-v0", scenario=sc, **kw))
                for _ in range(2)]

@@ -41,8 +41,9 @@ POLL = 0.05
 """Seconds between the liveness checks of a blocked wait."""
 
 _NO_PAYLOAD = object()
-# the shared block: the command in the first cache line, the reply in the second, so the
-# two sides never write to a line the other is reading in its loop
+# the shared block: the command in words 0-2, the reply 64 bytes further on, so a side's
+# writes do not share a cache line with the word the other side reads in its loop (where
+# the block starts on a 64-byte boundary)
 _CMD_SEQ, _CMD_CODE, _CMD_ARG = 0, 1, 2
 _DONE_SEQ, _DONE_CODE, _DONE_ARG = 8, 9, 10
 _BLOCK = 16

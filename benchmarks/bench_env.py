@@ -8,17 +8,25 @@ with the same settings (the lean info, as the vector environments use by default
 
 Reported: the single env (default and lean info), the plant's step alone, gymnasium's
 ``SyncVectorEnv(2)`` and ``AsyncVectorEnv(2)`` (its options with ``--explore``), the batched
-``YachtVectorEnv`` (one process) and ``YachtAsyncVectorEnv`` (2 worker processes, a batch
-each) for 2, 8 and 32 boats, and the NMPC expert's step. The load average is printed with
-each scenario: the machine is shared, and the multi-process figures depend on idle cores;
-each vector figure is a median of rounds, each round divided by the single env measured
-just before and after it.
+``YachtVectorEnv`` (one process) and ``YachtAsyncVectorEnv`` over 2 processes for 2, 8 and
+32 boats with each hand-off (``ASYNC_VARIANTS``: pickled messages through pipes, 2 worker
+processes; the shared-memory hand-off spinning then blocking, and blocking at once, 2
+worker processes; the caller stepping the first batch itself next to 1 worker process,
+spinning then blocking, and blocking at once), and the NMPC expert's step. The load
+average is printed with each scenario: the machine is shared, and the multi-process
+figures depend on idle cores; each vector figure is a median of rounds, each round
+divided by the single env measured just before and after it.
 
 ``--profile`` prints where ``AsyncVectorEnv(2)``'s step goes instead: the env's step, the
 pickling of its result, gymnasium's info merging, the shared-memory copies, the step of an
-``AsyncVectorEnv`` of envs that do nothing, and the time inside the workers' ``step``.
+``AsyncVectorEnv`` of envs that do nothing, the time inside the workers' ``step``, and
+the round trip of ``YachtAsyncVectorEnv``'s hand-offs to a worker that does nothing, and
+where the step of ``YachtAsyncVectorEnv(2)`` with the caller stepping boat 0 goes.
 
-Usage: ``python benchmarks/bench_env.py [--explore] [--quick] [--no-expert] [--profile]``
+``--async-only`` prints the single env and the ``YachtAsyncVectorEnv`` lines only.
+
+Usage: ``python benchmarks/bench_env.py [--explore] [--quick] [--no-expert] [--profile]
+[--async-only]``
 """
 
 from __future__ import annotations
@@ -34,7 +42,7 @@ from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv
 import sailnav.env  # noqa: F401  (registers sailnav/Yacht-v0)
 from sailnav.env import NMPCExpert
 from sailnav.env.vector import YachtVectorEnv
-from sailnav.env.vector_async import YachtAsyncVectorEnv
+from sailnav.env.vector_async import DEFAULT_SPIN, YachtAsyncVectorEnv
 
 SCENARIOS = ("tacking_deterministic", "tacking_stochastic_waves")
 BOATS = (2, 8, 32)
@@ -100,6 +108,16 @@ GYM_ASYNC_OPTIONS = [
 BEST_GYM_ASYNC = {"shared_memory": True, "context": "fork"}
 
 
+ASYNC_VARIANTS = [
+    ("pipe, 2 workers", {"handoff": "pipe", "inline": False}),
+    ("shared, spin then block, 2 workers", {"handoff": "shared", "inline": False}),
+    ("shared, block at once, 2 workers", {"handoff": "shared", "inline": False, "spin": 0.0}),
+    ("inline + 1 worker, shared, spin then block", {"handoff": "shared", "inline": True}),
+    ("inline + 1 worker, shared, block at once", {"handoff": "shared", "inline": True,
+                                                  "spin": 0.0}),
+]
+
+
 def expert_step(scenario, n=100):
     env = gym.make("sailnav/Yacht-v0", scenario=scenario)
     expert = NMPCExpert.from_env(env)
@@ -146,7 +164,7 @@ def _line(label, figures, target=None):
           flush=True)
 
 
-def scenario_report(sc, explore, n, rounds):
+def scenario_report(sc, explore, n, rounds, async_only=False):
     print(f"== {sc} ({_load()})", flush=True)
     full, plant_us, mode = single_rate(sc, n)
     lean, _, _ = single_rate(sc, n, **LEAN)
@@ -155,23 +173,25 @@ def scenario_report(sc, explore, n, rounds):
           f"plant step {plant_us:.1f} us ({mode})", flush=True)
     print(f"  vector envs, boat-steps/s, median of {rounds} rounds, x the lean single env "
           "measured around each [range of the rounds]:", flush=True)
-    _line("gymnasium SyncVectorEnv(2)",
-          paired(sc, lambda: gym_vector(sc, "sync", **LEAN), n, rounds))
-    options = GYM_ASYNC_OPTIONS if explore else [
-        (", ".join(f"{k}={v}" for k, v in BEST_GYM_ASYNC.items()), BEST_GYM_ASYNC, {})]
-    for label, vkw, extra in options:
-        kw = {**LEAN, **extra}
-        _line(f"gymnasium AsyncVectorEnv(2), {label}",
-              paired(sc, lambda vkw=vkw, kw=kw: gym_vector(sc, "async", vkw, **kw), n,
-                     rounds), 1.6)
+    if not async_only:
+        _line("gymnasium SyncVectorEnv(2)",
+              paired(sc, lambda: gym_vector(sc, "sync", **LEAN), n, rounds))
+        options = GYM_ASYNC_OPTIONS if explore else [
+            (", ".join(f"{k}={v}" for k, v in BEST_GYM_ASYNC.items()), BEST_GYM_ASYNC, {})]
+        for label, vkw, extra in options:
+            kw = {**LEAN, **extra}
+            _line(f"gymnasium AsyncVectorEnv(2), {label}",
+                  paired(sc, lambda vkw=vkw, kw=kw: gym_vector(sc, "async", vkw, **kw), n,
+                         rounds), 1.6)
+        for b in BOATS:
+            _line(f"YachtVectorEnv({b}), 1 process",
+                  paired(sc, lambda b=b: YachtVectorEnv(b, sc), n, rounds),
+                  1.6 if b == 2 else None)
     for b in BOATS:
-        _line(f"YachtVectorEnv({b}), 1 process",
-              paired(sc, lambda b=b: YachtVectorEnv(b, sc), n, rounds),
-              1.6 if b == 2 else None)
-    for b in BOATS:
-        _line(f"YachtAsyncVectorEnv({b}), 2 processes",
-              paired(sc, lambda b=b: YachtAsyncVectorEnv(b, sc, workers=2), n, rounds),
-              1.6 if b == 2 else None)
+        for label, kw in ASYNC_VARIANTS:
+            _line(f"YachtAsyncVectorEnv({b}), {label}",
+                  paired(sc, lambda b=b, kw=kw: YachtAsyncVectorEnv(b, sc, workers=2, **kw),
+                         n, rounds), 1.6 if b == 2 else None)
     print(f"  ({_load()})", flush=True)
 
 
@@ -234,6 +254,72 @@ def _async_step_us(fns, timed=False, n=2000):
         vec.close()
 
 
+def _echo(link):
+    """A worker that answers every command at once (the hand-off's own cost)."""
+    link.attach()
+    link.reply(0)
+    while (got := link.receive()) is not None:
+        link.reply(0)
+        if got[0] == 3:
+            return
+
+
+def link_round_trip_us(handoff, spin, n=5000):
+    """Median of 5 batches: microseconds per command and reply of an empty worker."""
+    import multiprocessing as mp
+
+    from sailnav.env.handoff import make_link
+
+    ctx = mp.get_context("fork")
+    link = make_link(handoff, ctx, spin)
+    proc = ctx.Process(target=_echo, args=(link,), daemon=True)
+    proc.start()
+    link.started()
+    link.wait(proc, 0, 60.0)
+    batches = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(n // 5):
+            link.send(1)
+            link.wait(proc, 0, 60.0)
+        batches.append((time.perf_counter() - t0) / (n // 5) * 1e6)
+    link.send(3)
+    link.wait(proc, 0, 60.0)
+    proc.join(5)
+    link.close()
+    return float(np.median(batches))
+
+
+def inline_breakdown(sc, spin, n=3000):
+    """YachtAsyncVectorEnv(2), inline: us per step, in the caller's batch, waiting."""
+    vec = YachtAsyncVectorEnv(2, sc, workers=2, inline=True, spin=spin)
+    spent = {"batch": 0.0, "wait": 0.0}
+    batch_step, collect = vec._local.step, vec._collect
+
+    def timed(key, fn):
+        def call(*args):
+            t0 = time.perf_counter()
+            out = fn(*args)
+            spent[key] += time.perf_counter() - t0
+            return out
+        return call
+
+    vec._local.step, vec._collect = timed("batch", batch_step), timed("wait", collect)
+    try:
+        vec.reset(seed=1)
+        actions = np.random.default_rng(0).uniform(-1, 1, (n + 50, 2, 2)).astype(np.float32)
+        for a in actions[:50]:
+            vec.step(a)
+        spent.update(batch=0.0, wait=0.0)
+        t0 = time.perf_counter()
+        for a in actions[50:]:
+            vec.step(a)
+        total = time.perf_counter() - t0
+    finally:
+        vec.close()
+    return total / n * 1e6, spent["batch"] / n * 1e6, spent["wait"] / n * 1e6
+
+
 def profile(sc):
     """Where the time of AsyncVectorEnv(2)'s step goes (printed, in us per step)."""
     import pickle
@@ -270,6 +356,17 @@ def profile(sc):
     empty, _ = _async_step_us([_Empty, _Empty])
     print(f"  AsyncVectorEnv(2) of an env that does nothing: {empty:.0f} us per step "
           "(pipes, wake-ups, its own bookkeeping)", flush=True)
+    for label, handoff, spin in (("pipe", "pipe", 0.0),
+                                 ("shared, spin then block", "shared", DEFAULT_SPIN),
+                                 ("shared, block at once", "shared", 0.0)):
+        print(f"  YachtAsyncVectorEnv's hand-off alone ({label}): "
+              f"{link_round_trip_us(handoff, spin):.1f} us per command and reply of a "
+              "worker that does nothing", flush=True)
+    for label, spin in (("spin then block", DEFAULT_SPIN), ("block at once", 0.0)):
+        total, batch, wait = inline_breakdown(sc, spin)
+        print(f"  YachtAsyncVectorEnv(2), inline + 1 worker, {label}: {total:.0f} us per step; "
+              f"the caller's own batch {batch:.0f} us, waiting for the worker {wait:.0f} us, "
+              f"the rest (hand-off, info, copies) {total - batch - wait:.0f} us", flush=True)
     for kw in (LEAN, {}):
         fns = [lambda kw=kw: _Timed(gym.make("sailnav/Yacht-v0", scenario=sc, **kw))
                for _ in range(2)]
@@ -285,6 +382,8 @@ def main():
                     help="every AsyncVectorEnv option, not only the best")
     ap.add_argument("--quick", action="store_true", help="fewer steps per figure")
     ap.add_argument("--no-expert", action="store_true", help="skip the NMPC expert's step")
+    ap.add_argument("--async-only", action="store_true",
+                    help="only the single env and the YachtAsyncVectorEnv variants")
     ap.add_argument("--profile", action="store_true",
                     help="only the breakdown of AsyncVectorEnv(2)'s step")
     args = ap.parse_args()
@@ -293,7 +392,7 @@ def main():
         return
     n, rounds = (2000, 1) if args.quick else (4000, 3)
     for sc in SCENARIOS:
-        scenario_report(sc, args.explore, n, rounds)
+        scenario_report(sc, args.explore, n, rounds, args.async_only)
     if not args.no_expert:
         med, p95 = expert_step(SCENARIOS[0])
         print(f"== NMPC expert ({SCENARIOS[0]}): median {med:.1f} ms, p95 {p95:.1f} ms "

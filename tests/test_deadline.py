@@ -6,7 +6,7 @@ import functools
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sailnav.errors import ConfigError
@@ -169,13 +169,18 @@ def test_at_g4_the_deadline_policys_own_frequency_matches_w_within_sampling_erro
 
 @settings(max_examples=6, deadline=None)
 @given(sigma=st.floats(0.0, 0.3), drift=st.floats(-0.05, 0.05), tack_time=st.floats(0.5, 4.0))
+@example(sigma=0.0078125, drift=0.0, tack_time=3.0)  # one float32 ulp below at a layer
 def test_w_stays_a_non_decreasing_probability_for_any_wind_and_tack_time(sigma, drift,
                                                                           tack_time):
     p = PlannerProblem.reference(g=1, volatility=sigma, drift=drift).with_changes(
         r_max=0.6, tack_time=tack_time)
     w = solve_deadline(p, 25.0).value
     assert np.all((w >= 0.0) & (w <= 1.0))
-    assert np.all(np.diff(w, axis=0) >= 0.0)
+    # Monotone in exact arithmetic; w is stored in float32, so a layer may fall below the
+    # previous one by the rounding of its sum of positive-weighted terms (seen: 2.9e-11 on
+    # 3.5e-4, about 0.7 ulp). Allowed: 8 float32 ulps of the value.
+    tol = 8 * np.finfo(np.float32).eps * np.maximum(w[1:], w[:-1])
+    assert np.all(np.diff(w, axis=0) >= -tol)
     assert np.all(w[-1, 1:] > 0.0)          # everything is reachable within 25 s here
 
 

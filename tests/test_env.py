@@ -402,3 +402,36 @@ def test_multistage_expert_acts_with_the_scenario_tree(tacking):
 def test_expert_kind_outside_the_nmpcs_is_refused(tacking):
     with pytest.raises(ValueError, match="'baseline', 'aware', 'multistage'"):
         NMPCExpert(tacking, kind="los")
+
+
+def test_multistage_expert_reproduces_the_closed_loop_run():
+    """The scenario tree as the expert = ``sailnav.loop.run`` of the same scenario and seed.
+
+    ``tacking_stochastic`` (the branches differ), seed 1. The expert steps the controller the
+    loop has just run (``cache.controller``): a run must not depend on the one before. (With
+    seed 3 the tree's first cold solves end with multipliers of 1e38 and amplify the ~1e-9
+    the float32 action moves the state by 1e10-fold a step: see docs/multistage.md.)
+    """
+    from sailnav.loop import run
+
+    sc = load_scenario(scenario_path("tacking_stochastic")).with_changes(
+        duration=2.0, controller={"kind": "multistage", "nmpc": {"jit": False}})
+    res = run(sc, 1)
+    env = gym.make("sailnav/Yacht-v0", scenario=sc)
+    expert = NMPCExpert.from_env(env)
+    assert expert.controller is cache.controller(sc)
+    obs, info = env.reset(seed=1)
+    states, inputs = [env.unwrapped.state], []
+    done = False
+    while not done:
+        a = expert(obs, info)
+        assert env.action_space.contains(a)
+        inputs.append(expert.inputs)
+        obs, _, terminated, truncated, info = env.step(a)
+        states.append(env.unwrapped.state)
+        done = terminated or truncated
+    ref_x = np.column_stack([res.data[k].values for k in STATE])
+    ref_u = np.column_stack([res.data["delta_r"].values, res.data["delta_s_bar"].values])
+    assert len(states) == len(ref_x) == 11
+    np.testing.assert_allclose(np.array(states), ref_x, atol=1e-6)
+    np.testing.assert_allclose(np.array(inputs), ref_u[:len(inputs)], atol=1e-6)

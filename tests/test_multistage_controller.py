@@ -98,8 +98,11 @@ def test_worst_branch_tree_runs_and_is_non_anticipative():
     tree = MultistageNMPC(model(), SETTINGS, {"branches": 3, "risk": "worst"})
     tree.use_wind_statistics(0.0, SIGMA10)
     rec = closed_loop(tree, leg, 2.0)
-    assert not any(i.fallback for i in rec["info"])
-    for info in rec["info"]:
+    # One step of the ten falls back: its warm solve aborts in the eigen-clip convexification
+    # and the cold retry stops at a NaN of the model in the line search
+    # (Non_Regular_Sensitivities); an aborted solve is a failure (docs/multistage.md).
+    assert sum(i.fallback for i in rec["info"]) <= 1
+    for info in (i for i in rec["info"] if not i.fallback):
         f = info.extra["branch_first_inputs"]
         assert np.abs(f - f[0]).max() <= TOL_U
         # the reported shortfall is the worst branch's cost above the epigraph bound
@@ -273,3 +276,69 @@ def test_run_command_takes_the_multistage_controller():
     args = _parser().parse_args(["run", "comparison", "--controller", "multistage"])
     sc = prepare(args.scenario, args.controller)
     assert sc.controller.kind == "multistage" and sc.controller.multistage.branches == 3
+
+
+# Timings of the machine, not of the run: every other variable of a run is a function of
+# (scenario, seed).
+_TIMINGS = ("solve_time", "solver_time", "step_time", "cpu_time")
+
+
+def test_the_same_run_twice_in_a_process_is_bit_identical():
+    """(scenario, seed) twice with the cached, reset tree: the same run, bit for bit.
+
+    ``tacking_stochastic`` (the branches differ), seed 3: in its first second sqpmethod's
+    eigen-clip convexification aborts, warm and cold, first without a status, in the second
+    run with the stale status of the solver's previous call
+    (:func:`~sailnav.control.nmpc.solver_stats`).
+    """
+    from sailnav.loop import run
+    from sailnav.study.commands import scenario_path
+    from sailnav.study.scenario import load_scenario
+
+    sc = load_scenario(scenario_path("tacking_stochastic")).with_changes(
+        duration=1.0, controller={"kind": "multistage", "nmpc": {"jit": False}})
+    a, b = run(sc, 3).data, run(sc, 3).data
+    assert a["delta_r"].size == 6
+    for k in a.data_vars:
+        if k not in _TIMINGS:
+            np.testing.assert_array_equal(a[k].values, b[k].values, err_msg=k)
+
+
+def _one_block_sqp():
+    """An sqpmethod whose eigen-clip fails at ``q = 0`` (dense 3 x 3 Hessian block, at most
+    one QR sweep) and converges at ``q = 1`` (the identity: no sweep needed)."""
+    import casadi as ca
+
+    x, q = ca.MX.sym("x", 3), ca.MX.sym("q")
+    h = ca.DM([[2.0, 1.0, 0.0], [1.0, 2.0, 1.0], [0.0, 1.0, 2.0]]) * (1 - q) + ca.DM.eye(3) * q
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g")
+    hess = ca.Function("hess_fn", [x, q, lam_f, lam_g], [ca.densify(lam_f * h)])
+    quiet = {"print_iter": False, "print_header": False, "print_info": False,
+             "error_on_fail": False}
+    return ca.nlpsol("one_block", "sqpmethod",
+                     {"x": x, "p": q, "f": 0.5 * ca.bilin(h, x, x), "g": ca.sum1(x)},
+                     {"hess_lag": hess, "convexify_strategy": "eigen-clip", "max_iter_eig": 1,
+                      "qpsol": "qrqp", "qpsol_options": quiet, "print_header": False,
+                      "print_iteration": False, "print_status": False,
+                      "error_on_fail": False, "print_time": False})
+
+
+def test_an_aborted_sqp_call_is_reported_as_aborted_whatever_ran_before():
+    """sqpmethod keeps the previous call's status through an abort; solver_stats does not."""
+    from sailnav.control.nmpc import ABORTED, solver_stats
+
+    solver = _one_block_sqp()
+    seen = []
+    for q in (0.0, 1.0, 0.0):
+        sol = solver(x0=1.0, p=q, lbg=1.0, ubg=1.0)
+        seen.append((solver_stats(solver), np.array(sol["x"]).ravel()))
+    first, ok, again = seen
+    assert first[0]["return_status"] == ABORTED and not first[0]["success"]
+    assert ok[0]["return_status"] == "Solve_Succeeded" and ok[0]["success"]
+    np.testing.assert_allclose(ok[1], np.full(3, 1 / 3), atol=1e-9)  # min |x|^2, sum x = 1
+    # CasADi's own statistics of the third call: the second call's status, no iteration
+    raw = solver.stats()
+    assert raw["return_status"] == "Solve_Succeeded" and raw["iter_count"] == 0
+    assert again[0]["return_status"] == ABORTED and not again[0]["success"]
+    assert again[0]["stale_status"] == "Solve_Succeeded"
+    np.testing.assert_array_equal(again[1], np.ones(3))  # the initial guess, unchanged

@@ -39,7 +39,7 @@ from sailnav.control.branches import (
 )
 from sailnav.control.multistage_ocp import MultistageOCP, build_multistage_ocp
 from sailnav.control.multistage_settings import MultistageSettings, parse_multistage_settings
-from sailnav.control.nmpc import NMPC, SolveResult
+from sailnav.control.nmpc import ABORTED, NMPC, SolveResult, solver_stats
 from sailnav.control.ocp import OCP
 from sailnav.control.settings import NMPCSettings, parse_nmpc_settings
 from sailnav.model.yacht import YachtModel
@@ -91,9 +91,10 @@ def _tree_shift(tree: MultistageOCP) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _StatusFallback:
-    """An ``nlpsol`` that repeats a solve with a second solver when the first has no status.
+    """An ``nlpsol`` that repeats a solve with a second solver when the first aborts.
 
-    sqpmethod's ``stats()`` raises after such an abort; ``stats()`` here are the statistics of
+    An abort is a call without a return status of its own
+    (:func:`~sailnav.control.nmpc.solver_stats`); ``stats()`` here are the statistics of
     the solver that ran last.
     """
 
@@ -104,9 +105,7 @@ class _StatusFallback:
     def __call__(self, **kwargs: Any) -> dict:
         self._last = self.first
         sol = self.first(**kwargs)
-        try:
-            self.first.stats()["return_status"]
-        except Exception:  # sqpmethod's abort without a status
+        if solver_stats(self.first)["return_status"] == ABORTED:
             self._last = self.second
             sol = self.second(**kwargs)
         return sol

@@ -25,7 +25,7 @@ from sailnav.control.signs import SignSchedule
 from sailnav.control.tacking import TackPilot
 from sailnav.model.yacht import YachtModel
 
-__all__ = ["NMPC", "SolveResult", "solver_options"]
+__all__ = ["ABORTED", "NMPC", "SolveResult", "solver_options", "solver_stats"]
 
 _QP_OPTIONS: dict[str, dict] = {
     # piqp: proximal interior point; sparse backend. Its default tolerances (1e-8, 1e-9)
@@ -42,9 +42,10 @@ _QP_OPTIONS: dict[str, dict] = {
                       "polish": True}},
 }
 
-# Statuses of an iterate stopped early (iteration cap, no more progress; sqpmethod also
-# reports "Solve_Succeeded" with success False when its last QP failed) that may be applied
-# when it satisfies the constraints; any other unsuccessful status is a failure.
+# Statuses of an iterate stopped early (iteration cap, no more progress) that may be applied
+# when it satisfies the constraints; any other unsuccessful status is a failure. (sqpmethod's
+# "Solve_Succeeded" with success False is the stale status of an aborted call: see
+# solver_stats, which reports those calls as ABORTED.)
 _EARLY_STOP = ("Maximum_Iterations_Exceeded", "Search_Direction_Becomes_Too_Small",
                "Maximum_CpuTime_Exceeded", "Maximum_WallTime_Exceeded",
                "Solved_To_Acceptable_Level", "Solve_Succeeded", "Feasible_Point_Found",
@@ -52,6 +53,50 @@ _EARLY_STOP = ("Maximum_Iterations_Exceeded", "Search_Direction_Becomes_Too_Smal
 
 
 _FATROP_FLAGS = {0: "Solve_Succeeded", 1: "Maximum_Iterations_Exceeded"}
+
+
+ABORTED = "Aborted_Without_Status"
+"""The status :func:`solver_stats` gives a call that ended without one of its own."""
+
+
+def solver_stats(solver: object) -> dict:
+    """The statistics of ``solver``'s last call, with a return status of that call.
+
+    CasADi's ``sqpmethod`` (3.8) sets ``return_status`` only where an iteration ends
+    normally and never clears it: a call that aborts (its Hessian, or the convexification of
+    the Hessian, fails: ``solve`` returns 1) keeps the status of the solver's previous call
+    (and ``iter_count`` = the iteration it aborted in, 0 at the first); before any status
+    was ever set, ``stats()`` raises. So an abort would be read as whatever the previous
+    call did, and a controller's step would depend on its history. Such a call is
+    recognised by its own counters, which are per call: every iteration that reached the
+    QP evaluated the Hessian once, so ``n_call_nlp_hess_l > iter_count`` means the last
+    Hessian evaluation was not followed by a QP, i.e. the call aborted there. Its status is
+    replaced by :data:`ABORTED` (``success`` False), as is a ``stats()`` that raises, and
+    its ``iter_count`` by 0: a ``stats()`` that raises gives no count, so the iterations of
+    an aborted call are never counted (``aborted_in_iteration`` keeps it when known). The
+    test is made for sqpmethod only (recognised by its ``BFGS`` timer); other plugins'
+    statistics are returned as they are.
+
+    Parameters
+    ----------
+    solver
+        An ``nlpsol`` (or anything with its ``stats()``) that has just been called.
+
+    Returns
+    -------
+    dict
+        The statistics; ``return_status`` is :data:`ABORTED` for an aborted call.
+    """
+    try:
+        stats = dict(solver.stats())
+    except Exception:  # sqpmethod: aborted before any call of this solver set a status
+        return {"success": False, "return_status": ABORTED, "iter_count": 0}
+    sqp = "n_call_BFGS" in stats and "n_call_nlp_hess_l" in stats  # sqpmethod's own timers
+    if sqp and int(stats["n_call_nlp_hess_l"]) > int(stats.get("iter_count", 0)):
+        stats.update(success=False, return_status=ABORTED, iter_count=0,
+                     stale_status=stats.get("return_status"),
+                     aborted_in_iteration=stats["iter_count"])
+    return stats
 
 
 def _status_name(status: object) -> str:
@@ -633,7 +678,4 @@ class NMPC:
                 shortfall)
 
     def _stats(self) -> dict:
-        try:
-            return dict(self._last_solver.stats())
-        except Exception:  # stats() has been seen to raise on some sqpmethod exits
-            return {"success": False, "return_status": "stats unavailable"}
+        return solver_stats(self._last_solver)

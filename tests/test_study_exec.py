@@ -133,3 +133,26 @@ def test_local_workers_get_single_threaded_blas(monkeypatch):
     assert sorted((t, r) for t, r, _ in out) == [("MKL_NUM_THREADS", "3"),
                                                  ("OPENBLAS_NUM_THREADS", "1")]
     assert "OPENBLAS_NUM_THREADS" not in os.environ  # the parent's environment is restored
+
+
+@pytest.mark.slow
+def test_multistage_results_identical_on_every_executor(tmp_path):
+    """A multi-stage cell: the serial executor runs both seeds on one cached tree, each pool
+    worker on its own; the records agree (no state of one run's solves reaches the next).
+
+    Slow: every worker process builds the interpreted tree (about 10 s each).
+    """
+    from sailnav.study.commands import scenario_path
+
+    spec = validate_study_mapping({
+        "name": "exec_ms", "seed": 11, "n_seeds": 2,
+        "scenarios": [{"path": str(scenario_path("tacking_stochastic")),
+                       "overrides": {"duration": 2.0}}],
+        "controllers": [{"kind": "multistage", "nmpc": {"jit": False}}],
+        "output": {"figures": False}}, "<test>")
+    study = build_study(spec)
+    run_study(study, tmp_path / "serial", executor=SerialPool(), progress=False)
+    run_study(study, tmp_path / "pool", executor=LocalPool(workers=2), progress=False)
+    ref = _records(tmp_path / "serial")
+    assert len(ref) == 2
+    assert _records(tmp_path / "pool") == ref

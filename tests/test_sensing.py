@@ -128,8 +128,10 @@ _ZERO_TABLES = {
     "gyro": {"roll_rate_sd_deg_s": 0.0, "yaw_rate_sd_deg_s": 0.0},
     "speed": {"surge_sd": 0.0, "sway_sd": 0.0},
     "anemometer": {"speed_sd": 0.0, "speed_sd_fraction": 0.0, "angle_bias_deg": 0.0,
-                   "angle_sd_deg": 0.0}}
-"""The realistic preset's noise and biases set to zero (rates and delays kept)."""
+                   "angle_sd_deg": 0.0},
+    "estimator": {"kind": "complementary"}}
+"""The realistic preset's noise and biases set to zero (rates and delays kept), with the
+complementary filter, whose settling these tests check in closed form."""
 
 
 def test_zero_noise_realistic_sensors_settle_on_the_true_state_and_wind(model):

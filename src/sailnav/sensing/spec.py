@@ -36,8 +36,8 @@ the sub-tables override it one by one::
     height = "sail"             # or m above the waterline (a masthead unit, at the mast)
 
     [sensing.estimator]
-    kind = "complementary"         # or "ekf" (extended Kalman filter on the yacht model)
-    position_time_constant = 2.0   # s, complementary filter of GNSS and dead reckoning
+    kind = "ekf"                   # or "complementary" (GNSS and dead reckoning)
+    position_time_constant = 2.0   # s, the complementary filter's GNSS correction
     wind_window = 10.0             # s, filter window of the true-wind vector
     wind_filter = "linear"         # or "mean" (moving average)
 
@@ -248,7 +248,9 @@ _REALISTIC = SensingSpec.model_construct(
     anemometer=AnemometerSpec(speed_sd=0.1, speed_sd_fraction=0.03, speed_bias=0.0,
                               angle_sd_deg=2.5, angle_bias_deg=1.0, height="sail",
                               rate_hz=10.0, delay=0.25),
-    estimator=EstimatorSpec(kind="complementary", position_time_constant=2.0,
+    # The EKF: on the robustness matrix it pays for the aware NMPC and costs the baseline
+    # nothing (docs/sensing.md, "Which state filter").
+    estimator=EstimatorSpec(kind="ekf", position_time_constant=2.0,
                             wind_window=10.0, wind_filter="linear"),
 )
 

@@ -109,15 +109,9 @@ def test_plant_is_the_loops_plant_with_waves_and_random_wind():
     assert env.state[0] != 0.0
 
 
-def test_expert_reproduces_the_closed_loop_run(tacking):
-    """NMPC expert in the env = ``sailnav.loop.run`` of the same scenario and seed."""
-    from sailnav.loop import run
-
-    sc = tacking.with_changes(duration=4.0)
-    res = run(sc, 3)
-    env = gym.make("sailnav/Yacht-v0", scenario=sc)
-    expert = NMPCExpert.from_env(env)
-    obs, info = env.reset(seed=3)
+def _assert_expert_episode_is_the_run(env, expert, res, seed: int, n_samples: int) -> None:
+    """One episode of ``expert`` on ``env`` sails the states and inputs of the run ``res``."""
+    obs, info = env.reset(seed=seed)
     states, inputs = [env.unwrapped.state], []
     done = False
     while not done:
@@ -129,9 +123,20 @@ def test_expert_reproduces_the_closed_loop_run(tacking):
         done = terminated or truncated
     ref_x = np.column_stack([res.data[k].values for k in STATE])
     ref_u = np.column_stack([res.data["delta_r"].values, res.data["delta_s_bar"].values])
-    assert len(states) == len(ref_x) == 21
+    assert len(states) == len(ref_x) == n_samples
     np.testing.assert_allclose(np.array(states), ref_x, atol=1e-6)
     np.testing.assert_allclose(np.array(inputs), ref_u[:len(inputs)], atol=1e-6)
+
+
+def test_expert_reproduces_the_closed_loop_run(tacking):
+    """NMPC expert in the env = ``sailnav.loop.run`` of the same scenario and seed."""
+    from sailnav.loop import run
+
+    sc = tacking.with_changes(duration=4.0)
+    res = run(sc, 3)
+    env = gym.make("sailnav/Yacht-v0", scenario=sc)
+    expert = NMPCExpert.from_env(env)
+    _assert_expert_episode_is_the_run(env, expert, res, 3, 21)
 
 
 def test_seeds_follow_the_loops_seedsequence():
@@ -420,18 +425,4 @@ def test_multistage_expert_reproduces_the_closed_loop_run():
     env = gym.make("sailnav/Yacht-v0", scenario=sc)
     expert = NMPCExpert.from_env(env)
     assert expert.controller is cache.controller(sc)
-    obs, info = env.reset(seed=1)
-    states, inputs = [env.unwrapped.state], []
-    done = False
-    while not done:
-        a = expert(obs, info)
-        assert env.action_space.contains(a)
-        inputs.append(expert.inputs)
-        obs, _, terminated, truncated, info = env.step(a)
-        states.append(env.unwrapped.state)
-        done = terminated or truncated
-    ref_x = np.column_stack([res.data[k].values for k in STATE])
-    ref_u = np.column_stack([res.data["delta_r"].values, res.data["delta_s_bar"].values])
-    assert len(states) == len(ref_x) == 11
-    np.testing.assert_allclose(np.array(states), ref_x, atol=1e-6)
-    np.testing.assert_allclose(np.array(inputs), ref_u[:len(inputs)], atol=1e-6)
+    _assert_expert_episode_is_the_run(env, expert, res, 1, 11)

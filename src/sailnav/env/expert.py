@@ -21,13 +21,12 @@ from sailnav.control.base import ReferenceWindow, StepInfo
 from sailnav.env.spaces import ActionMap
 from sailnav.env.yacht_env import EnvSettings, resolve_scenario
 from sailnav.study import cache
-from sailnav.study.scenario import Scenario
+from sailnav.study.scenario import NMPC_KINDS, Scenario
 
-__all__ = ["EXPERT_KINDS", "NMPCExpert"]
+__all__ = ["NMPCExpert"]
 
 ExpertKind = Literal["baseline", "aware", "multistage"]
-EXPERT_KINDS: tuple[str, ...] = ("baseline", "aware", "multistage")
-"""The controller kinds an expert can be (every NMPC of :mod:`sailnav.control`)."""
+"""The controller kinds an expert can be: the scenario's NMPC kinds (``NMPC_KINDS``)."""
 
 
 class NMPCExpert:
@@ -60,8 +59,8 @@ class NMPCExpert:
         s = EnvSettings(action=action, rudder_levels=rudder_levels, sheet_levels=sheet_levels)
         if kind is None:
             kind = sc.controller.kind if sc.controller.kind != "los" else "aware"
-        if kind not in EXPERT_KINDS:
-            raise ValueError(f"kind must be one of {', '.join(map(repr, EXPERT_KINDS))}, "
+        if kind not in NMPC_KINDS:
+            raise ValueError(f"kind must be one of {', '.join(map(repr, NMPC_KINDS))}, "
                              f"got {kind!r}")
         if kind != sc.controller.kind:
             sc = sc.with_changes(controller={"kind": kind})

@@ -1,5 +1,6 @@
-"""Timing helper shared by the benchmark scripts."""
+"""Timing helpers shared by the benchmark scripts: best-of timing and the machine's load."""
 
+import os
 import time
 
 import numpy as np
@@ -13,3 +14,26 @@ def best_of(fn, n=5):
         fn()
         times.append(time.perf_counter() - t0)
     return min(times), float(np.median(times))
+
+
+def load_text() -> str:
+    """``"load average a, b, c"`` (1, 5 and 15 min), to print next to a timing."""
+    return "load average " + ", ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def cpu_counters() -> list[int]:
+    """The aggregate ``cpu`` line of ``/proc/stat`` (empty where there is none)."""
+    try:
+        with open("/proc/stat") as fh:
+            return [int(v) for v in fh.readline().split()[1:]]
+    except (OSError, ValueError):
+        return []
+
+
+def stolen_share(before: list[int], after: list[int]) -> str:
+    """Share of the processor time the host stole between two :func:`cpu_counters`."""
+    if len(before) < 8 or len(after) < 8:
+        return "n/a"
+    d = [b - a for a, b in zip(before[:8], after[:8], strict=True)]
+    total = sum(d)
+    return f"{100.0 * d[7] / total:.1f} %" if total > 0 else "n/a"

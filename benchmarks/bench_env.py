@@ -32,11 +32,11 @@ Usage: ``python benchmarks/bench_env.py [--explore] [--quick] [--no-expert] [--p
 from __future__ import annotations
 
 import argparse
-import os
 import time
 
 import gymnasium as gym
 import numpy as np
+from _timing import load_text
 from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv
 
 import sailnav.env  # noqa: F401  (registers sailnav/Yacht-v0)
@@ -133,10 +133,6 @@ def expert_step(scenario, n=100):
     return float(np.median(times)) * 1e3, float(np.percentile(times, 95)) * 1e3
 
 
-def _load():
-    return "load average " + ", ".join(f"{x:.2f}" for x in os.getloadavg())
-
-
 def paired(sc, make, n, rounds):
     """Median rate of a vector env and its median ratio to the single env around it.
 
@@ -165,7 +161,7 @@ def _line(label, figures, target=None):
 
 
 def scenario_report(sc, explore, n, rounds, async_only=False):
-    print(f"== {sc} ({_load()})", flush=True)
+    print(f"== {sc} ({load_text()})", flush=True)
     full, plant_us, mode = single_rate(sc, n)
     lean, _, _ = single_rate(sc, n, **LEAN)
     print(f"  single env: {full:,.0f} steps/s (target >= 3000) "
@@ -192,7 +188,7 @@ def scenario_report(sc, explore, n, rounds, async_only=False):
             _line(f"YachtAsyncVectorEnv({b}), {label}",
                   paired(sc, lambda b=b, kw=kw: YachtAsyncVectorEnv(b, sc, workers=2, **kw),
                          n, rounds), 1.6 if b == 2 else None)
-    print(f"  ({_load()})", flush=True)
+    print(f"  ({load_text()})", flush=True)
 
 
 class _Timed(gym.Wrapper):
@@ -330,7 +326,7 @@ def profile(sc):
         write_to_shared_memory,
     )
 
-    print(f"== where AsyncVectorEnv(2)'s step goes, {sc} ({_load()})", flush=True)
+    print(f"== where AsyncVectorEnv(2)'s step goes, {sc} ({load_text()})", flush=True)
     for kw in (LEAN, {}):
         env = gym.make("sailnav/Yacht-v0", scenario=sc, **kw)
         env.reset(seed=1)

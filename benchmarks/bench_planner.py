@@ -18,6 +18,7 @@ import sys
 import time
 
 import numpy as np
+from _timing import load_text
 
 from sailnav.planner import (
     PUBLISHED_SCHEME,
@@ -229,8 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeat", type=int, default=3, help="repetitions per timing")
     args = ap.parse_args(argv)
-    print(f"bench_planner: {os.cpu_count()} CPUs, load average "
-          f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"bench_planner: {os.cpu_count()} CPUs, {load_text()}")
     bench_compile()
     bench_reference(args.repeat)
     bench_fine(args.repeat)

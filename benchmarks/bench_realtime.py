@@ -34,6 +34,7 @@ import os
 import time
 
 import numpy as np
+from _timing import cpu_counters, stolen_share
 
 from sailnav.study.closedloop import run
 from sailnav.study.commands import scenario_path
@@ -57,24 +58,6 @@ def _stats(ms: np.ndarray) -> str:
             if ms.size else "   n/a")
 
 
-def _cpu_counters() -> list[int]:
-    """The aggregate ``cpu`` line of ``/proc/stat`` (empty where there is none)."""
-    try:
-        with open("/proc/stat") as fh:
-            return [int(v) for v in fh.readline().split()[1:]]
-    except (OSError, ValueError):
-        return []
-
-
-def _steal(before: list[int], after: list[int]) -> str:
-    """Stolen share of the processor time between two readings of ``/proc/stat``."""
-    if len(before) < 8 or len(after) < 8:
-        return "n/a"
-    d = [b - a for a, b in zip(before[:8], after[:8], strict=True)]
-    total = sum(d[:8])
-    return f"{100.0 * d[7] / total:.1f} %" if total > 0 else "n/a"
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3)
@@ -89,7 +72,7 @@ def main() -> None:
           f"{'ctrl cpu':>21s} {'iter med':>8s} {'no fallback %':>13s} {'wall s':>7s}")
     for kind in args.controllers.split(","):
         loop, ctrl, nlp, cpu, it, fb = [], [], [], [], [], []
-        t0, c0 = time.perf_counter(), _cpu_counters()
+        t0, c0 = time.perf_counter(), cpu_counters()
         load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
         for cell in args.cells.split(","):
             sc = base.with_changes(**CELLS[cell], controller={"kind": kind})
@@ -108,7 +91,7 @@ def main() -> None:
         print(f"{kind:10s} {len(loop):6d} {_stats(1e3 * loop):>21s} {_stats(1e3 * ctrl):>21s} "
               f"{_stats(1e3 * nlp):>21s} {_stats(1e3 * cpu):>21s} {np.nanmedian(it):8.0f} "
               f"{ok:13.2f} {time.perf_counter() - t0:7.1f}   (load {load0:.2f} -> "
-              f"{load1:.2f}, stolen {_steal(c0, _cpu_counters())})", flush=True)
+              f"{load1:.2f}, stolen {stolen_share(c0, cpu_counters())})", flush=True)
     print("targets (aware): ctrl median <= 6, p95 <= 20, max < 100; nlp median <= 3; "
           ">= 99.5 % without fallback")
 

@@ -5,7 +5,7 @@ import math
 import time
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from sailnav.errors import ConfigError
@@ -145,6 +145,7 @@ _keys = st.sampled_from(["target_radius", "r_max", "tack_time", "drift", "volati
 
 @settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(key=_keys, value=_values)
+@example(key="grid.dr", value=2.225073858507e-311)  # a subnormal: the row count overflows
 def test_fuzzed_planner_mapping_loads_or_names_the_key(key, value):
     data = PlannerProblem.reference(g=1).model_dump()
     section, _, leaf = key.rpartition(".")

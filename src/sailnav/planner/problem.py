@@ -73,13 +73,16 @@ GIVEN_POLAR = "given"
 
 
 def estimate_grid(target_radius: float, r_max: float, dr: float, dtheta: float
-                  ) -> tuple[int, int, float]:
+                  ) -> tuple[int | float, int | float, float]:
     """Rows, angles and memory (MB) of the grid the solver would allocate.
 
     Uses the rounding of :meth:`sailnav.planner.grid.Grid.from_spacing` without allocating.
+    A spacing so fine that a count overflows a float (a subnormal ``dr``) gives the count
+    as ``math.inf`` (and infinite memory) instead of raising.
     """
-    n_r = max(1, round((r_max - target_radius) / dr)) + 1
-    n_theta = max(4, round(2.0 * math.pi / dtheta))
+    rows, angles = (r_max - target_radius) / dr, 2.0 * math.pi / dtheta
+    n_r = max(1, round(rows)) + 1 if math.isfinite(rows) else math.inf
+    n_theta = max(4, round(angles)) if math.isfinite(angles) else math.inf
     return n_r, n_theta, n_r * n_theta * 2 * BYTES_PER_NODE / 1.0e6
 
 

@@ -64,7 +64,12 @@ def analyze_main(argv: list[str] | None = None) -> int:
     try:
         for opt, target in (("--output", args.output), ("--latex", args.latex)):
             if target:
-                if Path(target).is_dir():
+                try:
+                    is_dir = Path(target).is_dir()
+                except OSError as exc:  # e.g. a name longer than the file system allows
+                    raise OutputError(f"{opt} {target}: {exc.strerror or exc}",
+                                      path=None) from exc
+                if is_dir:
                     raise OutputError(f"{opt} {target}: is a folder; give a file name",
                                       path=target)
                 ensure_writable(Path(target).parent, opt)

@@ -22,12 +22,13 @@ Usage::
 
     python benchmarks/bench_multistage.py [--seeds 2] [--branches 1,3,5]
         [--cells comparison,sigma10] [--solver sqpmethod] [--qpsol piqp] [--max-iter 3]
-        [--no-reference]
+        [--nmpc '{"continue_iterations": 0}'] [--no-reference]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
 import numpy as np
@@ -72,10 +73,13 @@ def main() -> None:
     ap.add_argument("--robust-horizon", type=int, default=1)
     ap.add_argument("--max-iter", type=int, default=None,
                     help="warm iteration cap override (nmpc.max_iter)")
+    ap.add_argument("--nmpc", default="{}", type=json.loads,
+                    help="further NMPC settings for every controller, as JSON "
+                         "(e.g. '{\"continue_iterations\": 0}')")
     ap.add_argument("--no-reference", action="store_true",
                     help="skip the deterministic aware NMPC")
     args = ap.parse_args()
-    nmpc: dict = {}
+    nmpc: dict = dict(args.nmpc)
     if args.solver:
         nmpc["solver"] = args.solver
     if args.qpsol:

@@ -25,11 +25,13 @@ the cold start.
 Usage::
 
     python benchmarks/bench_realtime.py [--seeds 3] [--cells reconstruction,unexpected,...]
+        [--controllers aware,baseline] [--nmpc '{"continue_iterations": 0}']
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import time
 
@@ -63,6 +65,9 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--cells", default=",".join(CELLS))
     ap.add_argument("--controllers", default="aware,baseline")
+    ap.add_argument("--nmpc", default="{}", type=json.loads,
+                    help="NMPC settings merged into every controller, as JSON "
+                         "(e.g. '{\"continue_iterations\": 0}')")
     args = ap.parse_args()
     base = load_scenario(scenario_path("comparison")).with_changes(
         duration=90.0, goal={"on_arrival": "stop"})
@@ -75,7 +80,8 @@ def main() -> None:
         t0, c0 = time.perf_counter(), cpu_counters()
         load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
         for cell in args.cells.split(","):
-            sc = base.with_changes(**CELLS[cell], controller={"kind": kind})
+            ctrl = {"kind": kind, **({"nmpc": args.nmpc} if args.nmpc else {})}
+            sc = base.with_changes(**CELLS[cell], controller=ctrl)
             for seed in range(1, args.seeds + 1):
                 d = run(sc, seed).data
                 loop.append(d.step_time.values[:-1])

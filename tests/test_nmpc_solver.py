@@ -73,7 +73,7 @@ def test_warm_start_needs_fewer_iterations_than_cold_start():
 def test_iteration_limit_one_on_a_hard_case_fails_and_falls_back():
     leg = beam_leg(offset=2.0)
     good = NMPC(model(), {})
-    bad = NMPC(model(), {"max_iter": 1, "max_iter_cold": 1})
+    bad = NMPC(model(), {"max_iter": 1, "max_iter_cold": 1, "continue_iterations": 0})
     # hard: 25 m off the line, heading 60 deg off the reference
     x = leg.x0.copy()
     x[0] -= 25.0
@@ -96,6 +96,62 @@ def test_iteration_limit_one_on_a_hard_case_fails_and_falls_back():
     assert np.all(np.isfinite(u1))
     assert abs(u1[0]) <= bad.settings.delta_r_max
     assert bad.settings.delta_s_bar_min <= u1[1] <= bad.settings.delta_s_bar_max
+
+
+def _hard_second_step(settings: dict) -> tuple[NMPC, np.ndarray, StepInfo]:
+    """A trimmed first step, then 25 m off the line with the heading 60 deg off."""
+    leg = beam_leg(offset=2.0)
+    ctrl = NMPC(model(), settings)
+    ctrl.set_previous_input(leg.u0)
+    ctrl.step(leg.x0, 0.0, leg.reference, leg.wind)
+    x = leg.x0.copy()
+    x[0] -= 25.0
+    x[3] += np.deg2rad(60.0)
+    ctrl.set_previous_input(leg.u0)
+    u, info = ctrl.step(x, 0.2, leg.reference, leg.wind)
+    return ctrl, u, info
+
+
+def test_continuation_resumes_a_capped_warm_solve_and_reaches_the_optimum():
+    """A warm solve cut off at one iteration goes on from its own iterate, not from scratch.
+
+    The continued solve lands on the optimum a solve with no cap reaches (the problem's, not
+    the path's), within the continuation's cap, so no cold start follows.
+    """
+    capped = {"max_iter": 1, "min_step": 1e-6, "continue_iterations": 0}
+    _, _, plain = _hard_second_step(capped)
+    assert plain.extra["cold_retry"]  # the premise: one iteration is not enough here
+    ctrl, u, info = _hard_second_step({**capped, "continue_iterations": 60})
+    assert info.success and not info.fallback and info.extra["cold_retry"]
+    assert info.iterations <= 1 + 60  # the warm iteration and the continuation only
+    _, u_ref, ref = _hard_second_step({"max_iter": 200, "min_step": 1e-6})
+    assert ref.success and not ref.extra["cold_retry"]
+    np.testing.assert_allclose(u, u_ref, atol=1e-3)
+
+
+def test_continuation_of_an_aborted_solve_runs_regularised():
+    """An eigen-clip solve that aborts is continued with the regularised convexification."""
+    ctrl = NMPC(model(), {"continue_iterations": 4})
+    cont = ctrl._continue_solver
+    assert cont.first is not cont.second
+    calls = []
+
+    class Aborting:
+        def __call__(self, **kw):
+            calls.append("first")
+            return {}
+
+        def stats(self):
+            return {"return_status": "Maximum_Iterations_Exceeded", "iter_count": 0,
+                    "n_call_BFGS": 0, "n_call_nlp_hess_l": 1}
+
+    cont.first = Aborting()
+    ocp = ctrl.ocp
+    sol = cont(x0=np.zeros(ocp.n_w), p=np.zeros(ocp.nlp["p"].numel()), lbx=ocp.lbx,
+               ubx=ocp.ubx, lbg=ocp.lbg, ubg=ocp.ubg)
+    assert calls == ["first"] and cont._last is cont.second
+    assert "x" in sol
+    assert NMPC(model(), {"continue_iterations": 0})._continue_solver is None
 
 
 @pytest.mark.parametrize("bad_input", ["nan_wind", "nan_state", "bad_reference"])

@@ -39,7 +39,7 @@ from sailnav.control.branches import (
 )
 from sailnav.control.multistage_ocp import MultistageOCP, build_multistage_ocp
 from sailnav.control.multistage_settings import MultistageSettings, parse_multistage_settings
-from sailnav.control.nmpc import ABORTED, NMPC, SolveResult, solver_stats
+from sailnav.control.nmpc import NMPC, SolveResult, StatusFallback
 from sailnav.control.ocp import OCP
 from sailnav.control.settings import NMPCSettings, parse_nmpc_settings
 from sailnav.model.yacht import YachtModel
@@ -88,31 +88,6 @@ def _tree_shift(tree: MultistageOCP) -> tuple[np.ndarray, np.ndarray]:
         for k in range(tree.robust_horizon - 1):
             shift_g[na[k]] = na[k + 1]
     return shift_w, shift_g
-
-
-class _StatusFallback:
-    """An ``nlpsol`` that repeats a solve with a second solver when the first aborts.
-
-    An abort is a call without a return status of its own
-    (:func:`~sailnav.control.nmpc.solver_stats`); ``stats()`` here are the statistics of
-    the solver that ran last.
-    """
-
-    def __init__(self, first: ca.Function, second: ca.Function):
-        self.first, self.second = first, second
-        self._last = first
-
-    def __call__(self, **kwargs: Any) -> dict:
-        self._last = self.first
-        sol = self.first(**kwargs)
-        if solver_stats(self.first)["return_status"] == ABORTED:
-            self._last = self.second
-            sol = self.second(**kwargs)
-        return sol
-
-    def stats(self) -> dict:
-        """The statistics of the solver that ran last."""
-        return self._last.stats()
 
 
 class MultistageNMPC(NMPC):
@@ -170,7 +145,7 @@ class MultistageNMPC(NMPC):
             opts = {**opts, "convexify_strategy": "regularize"}
             if self._hess is not None:
                 opts["hess_lag"] = self._hess
-            self._init_solver = _StatusFallback(
+            self._init_solver = StatusFallback(
                 self._init_solver, self._make_solver(plugin, opts, self._library))
         base = self.ocp.base
         # Every branch's cost in one call of the base cost, expanded and mapped over the

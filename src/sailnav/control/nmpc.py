@@ -13,6 +13,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -25,7 +26,8 @@ from sailnav.control.signs import SignSchedule
 from sailnav.control.tacking import TackPilot
 from sailnav.model.yacht import YachtModel
 
-__all__ = ["ABORTED", "NMPC", "SolveResult", "solver_options", "solver_stats"]
+__all__ = ["ABORTED", "NMPC", "SolveResult", "StatusFallback", "solver_options",
+           "solver_stats"]
 
 _QP_OPTIONS: dict[str, dict] = {
     # piqp: proximal interior point; sparse backend. Its default tolerances (1e-8, 1e-9)
@@ -99,6 +101,31 @@ def solver_stats(solver: object) -> dict:
     return stats
 
 
+class StatusFallback:
+    """An ``nlpsol`` that repeats a solve with a second solver when the first aborts.
+
+    An abort is a call without a return status of its own (:func:`solver_stats`);
+    ``stats()`` here are the statistics of the solver that ran last.
+    """
+
+    def __init__(self, first: ca.Function, second: ca.Function):
+        self.first, self.second = first, second
+        self._last = first
+
+    def __call__(self, **kwargs: Any) -> dict:
+        """Solve with the first solver; with the second if the first aborted."""
+        self._last = self.first
+        sol = self.first(**kwargs)
+        if solver_stats(self.first)["return_status"] == ABORTED:
+            self._last = self.second
+            sol = self.second(**kwargs)
+        return sol
+
+    def stats(self) -> dict:
+        """The statistics of the solver that ran last."""
+        return self._last.stats()
+
+
 def _status_name(status: object) -> str:
     """A readable status (fatrop reports its return flag as an integer)."""
     if isinstance(status, int | float) and not isinstance(status, bool):
@@ -122,7 +149,8 @@ class SolveResult:
     violation
         Largest violation of a hard constraint or a bound (NaN: not finite).
     retried
-        Whether the warm-started solve failed and a cold start was tried.
+        Whether the warm-started solve's iterate was not applied and a continuation or a
+        cold start was tried.
     w, lam_x, lam_g
         Primal solution and the multipliers of the bounds and the constraints (``None``
         when no solve ran).
@@ -153,7 +181,7 @@ class SolveResult:
 
 
 def solver_options(settings: NMPCSettings, ocp: OCP, full: bool = False,
-                   cold: bool = False) -> tuple[str, dict]:
+                   cold: bool = False, cap: int | None = None) -> tuple[str, dict]:
     """The ``nlpsol`` plugin and options for ``settings``.
 
     Parameters
@@ -166,6 +194,8 @@ def solver_options(settings: NMPCSettings, ocp: OCP, full: bool = False,
         For ``rti``: the options of the full SQP solve that initialises the iteration.
     cold
         The options of a solve from a cold start (``settings.cold_iteration_cap``).
+    cap
+        An iteration cap that overrides both (the continuation of a warm-started solve).
 
     Returns
     -------
@@ -176,7 +206,8 @@ def solver_options(settings: NMPCSettings, ocp: OCP, full: bool = False,
     common = {"print_time": False, "record_time": True, "calc_lam_p": False}
     custom = {"gauss-newton": (ocp.hess_gn, ocp.hess_gn_triu),
               "euler": (ocp.hess_euler, ocp.hess_euler_triu)}.get(st.hessian)
-    cap = st.cold_iteration_cap if cold else st.iteration_cap
+    if cap is None:
+        cap = st.cold_iteration_cap if cold else st.iteration_cap
     if st.solver in ("sqpmethod", "rti"):
         rti = st.solver == "rti" and not full
         # eigen-clip convexification; its eigen-solver needs more than the default iterations
@@ -290,6 +321,22 @@ class NMPC:
         if hess is not None:
             opts_cold["hess_lag"] = hess
         self._init_solver = self._make_solver(plugin, opts_cold, library)
+        self._continue_solver: ca.Function | StatusFallback | None = None
+        """The continuation of a warm-started solve whose iterate is not applied
+        (``settings.continue_iterations``; ``None``: off)."""
+        if self.settings.continue_iterations > 0:
+            plugin, opts_cont = self._solver_options(
+                full=True, cap=self.settings.continue_iterations)
+            if hess is not None:
+                opts_cont["hess_lag"] = hess
+            self._continue_solver = self._make_solver(plugin, opts_cont, library)
+            if opts_cont.get("convexify_strategy") == "eigen-clip":
+                # A warm solve that aborted (its eigen-clip convexification failing at the
+                # first iterate) aborts again from the same point: the continuation then
+                # runs regularised.
+                opts_cont = {**opts_cont, "convexify_strategy": "regularize"}
+                self._continue_solver = StatusFallback(
+                    self._continue_solver, self._make_solver(plugin, opts_cont, library))
         self._library, self._hess = library, hess
         self._last_solver = self.solver
         c = self.settings.constraints
@@ -318,9 +365,10 @@ class NMPC:
         """The NLP the controller solves (a subclass may build another with OCP's fields)."""
         return build_ocp(self.prediction_model, self.settings, margin_fn)
 
-    def _solver_options(self, full: bool = False, cold: bool = False) -> tuple[str, dict]:
+    def _solver_options(self, full: bool = False, cold: bool = False,
+                        cap: int | None = None) -> tuple[str, dict]:
         """:func:`solver_options` of this controller's problem (a subclass may amend them)."""
-        return solver_options(self.settings, self.ocp, full=full, cold=cold)
+        return solver_options(self.settings, self.ocp, full=full, cold=cold, cap=cap)
 
     def _make_solver(self, plugin: str, opts: dict, library: object) -> ca.Function:
         name = self.solver_name
@@ -613,15 +661,26 @@ class NMPC:
         return u
 
     def _solve(self, z0: np.ndarray, wind_h: np.ndarray, p: np.ndarray) -> SolveResult:
-        """One solve from the warm start; if it fails, one retry from a cold start."""
+        """One solve from the warm start, and its retries.
+
+        An iterate that is not applied is continued from where it stopped
+        (``settings.continue_iterations``); if that fails too, a cold start follows.
+        """
         ocp = self.ocp
         retried = False
         iters = 0
         t_solver = 0.0
+        resume: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         while True:
-            cold = self._w is None
-            w0, lam_x0, lam_g0 = self._warm_start(z0, wind_h)
-            self._last_solver = self._init_solver if cold else self.solver
+            cold = self._w is None and resume is None
+            if resume is not None:
+                (w0, lam_x0, lam_g0), resume = resume, None
+                self._last_solver = self._continue_solver
+                resumed = True
+            else:
+                w0, lam_x0, lam_g0 = self._warm_start(z0, wind_h)
+                self._last_solver = self._init_solver if cold else self.solver
+                resumed = False
             t0 = time.perf_counter()
             sol = self._last_solver(x0=w0, p=p, lbx=ocp.lbx, ubx=ocp.ubx, lbg=ocp.lbg,
                                     ubg=ocp.ubg, lam_x0=lam_x0, lam_g0=lam_g0)
@@ -629,18 +688,23 @@ class NMPC:
             stats = self._stats()
             w = np.asarray(sol["x"]).ravel()
             g = np.asarray(sol["g"]).ravel()
+            lam_x = np.asarray(sol["lam_x"]).ravel()
+            lam_g = np.asarray(sol["lam_g"]).ravel()
             status = _status_name(stats.get("return_status", "unknown"))
             iters += int(stats.get("iter_count", 0))
             ok, viol, shortfall = self._acceptable(stats, status, w, g, warm=not cold)
             if ok or cold:
                 return SolveResult(ok=ok, status=status, iterations=iters, violation=viol,
-                                   retried=retried, w=w,
-                                   lam_x=np.asarray(sol["lam_x"]).ravel(),
-                                   lam_g=np.asarray(sol["lam_g"]).ravel(),
+                                   retried=retried, w=w, lam_x=lam_x, lam_g=lam_g,
                                    cost=float(sol["f"]), shortfall=shortfall,
                                    solver_time=t_solver)
-            self._w = None  # the retry starts from the model's roll-out
             retried = True
+            if (not resumed and self._continue_solver is not None
+                    and np.isfinite(viol) and np.all(np.isfinite(lam_x))
+                    and np.all(np.isfinite(lam_g))):
+                resume = (w, lam_x, lam_g)  # the warm solve goes on from where it stopped
+            else:
+                self._w = None  # the retry starts from the model's roll-out
 
     def _acceptable(self, stats: dict, status: str, w: np.ndarray, g: np.ndarray,
                     warm: bool = True) -> tuple[bool, float, float]:

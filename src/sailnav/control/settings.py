@@ -266,6 +266,13 @@ class NMPCSettings(Strict):
         failed warm-started solve); ``None``: :data:`MAX_ITER_COLD`. Where the margins
         cannot all be met, the optimum pays slack far from the roll-out guess and takes
         10-20 SQP iterations to reach; with the warm cap every later step failed too.
+    continue_iterations
+        Iteration cap of the continuation of a warm-started solve that stopped at an iterate
+        that is not applied (its constraint violation above ``accept_tol``): the solve
+        resumes from that iterate, its primal point and multipliers, before the cold start
+        from the roll-out is tried. 0: no continuation, straight to the cold start.
+        Default 6: on the robustness matrix (10 paired seeds, aware NMPC) it cut the
+        fallbacks from 216 to 15 in 440 runs with the same arrivals (``docs/tuning.md``).
     line_search_steps
         ``sqpmethod``: backtracking steps of the line search (CasADi's default is 3, after
         which the full step is taken anyway; on the problems whose margins need slack that
@@ -329,6 +336,7 @@ class NMPCSettings(Strict):
     qpsol: Literal["piqp", "qrqp", "hpipm", "osqp"] = "piqp"
     max_iter: Annotated[int, Field(ge=1, le=1000)] | None = None
     max_iter_cold: Annotated[int, Field(ge=1, le=1000)] | None = None
+    continue_iterations: Annotated[int, Field(ge=0, le=1000)] = 6
     line_search_steps: Annotated[int, Field(ge=1, le=100)] = 10
     tol: Tol = 1e-4
     tol_du: Tol = 1e-3

@@ -80,8 +80,8 @@ def main() -> None:
         t0, c0 = time.perf_counter(), cpu_counters()
         load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
         for cell in args.cells.split(","):
-            ctrl = {"kind": kind, **({"nmpc": args.nmpc} if args.nmpc else {})}
-            sc = base.with_changes(**CELLS[cell], controller=ctrl)
+            spec = {"kind": kind, **({"nmpc": args.nmpc} if args.nmpc else {})}
+            sc = base.with_changes(**CELLS[cell], controller=spec)
             for seed in range(1, args.seeds + 1):
                 d = run(sc, seed).data
                 loop.append(d.step_time.values[:-1])

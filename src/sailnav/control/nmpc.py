@@ -135,7 +135,7 @@ def _status_name(status: object) -> str:
 
 @dataclass(frozen=True)
 class SolveResult:
-    """The outcome of one step's solve (with its cold retry, if one was needed).
+    """The outcome of one step's solve (with its continuation and cold retry, if needed).
 
     Attributes
     ----------
@@ -692,7 +692,9 @@ class NMPC:
             lam_g = np.asarray(sol["lam_g"]).ravel()
             status = _status_name(stats.get("return_status", "unknown"))
             iters += int(stats.get("iter_count", 0))
-            ok, viol, shortfall = self._acceptable(stats, status, w, g, warm=not cold)
+            # a continuation is a full solve: tested as one, also after a real-time iteration
+            ok, viol, shortfall = self._acceptable(stats, status, w, g,
+                                                   warm=not (cold or resumed))
             if ok or cold:
                 return SolveResult(ok=ok, status=status, iterations=iters, violation=viol,
                                    retried=retried, w=w, lam_x=lam_x, lam_g=lam_g,

@@ -11,6 +11,8 @@ per controller:
 - ``loop`` is the whole step as the loop times it (sensing, reference, controller);
 - ``ctrl`` is the controller's ``step``;
 - ``nlp`` is the solver call alone;
+- ``cont/cold`` counts the steps whose warm-started solve was continued from its iterate,
+  and those solved again from a cold start (``retry`` of the runs' records);
 - ``ctrl cpu`` is the processor time of the controller's ``step`` in its thread: what the
   step costs, without the time it waited for a core (on idle cores it is close to ``ctrl``;
   when other jobs share the machine the wall-clock columns grow with the waiting, and this
@@ -74,9 +76,10 @@ def main() -> None:
     print(f"cells: {args.cells}; seeds 1..{args.seeds}; times in ms per step "
           "(median, p95, max)")
     print(f"{'controller':10s} {'steps':>6s} {'loop':>21s} {'ctrl':>21s} {'nlp':>21s} "
-          f"{'ctrl cpu':>21s} {'iter med':>8s} {'no fallback %':>13s} {'wall s':>7s}")
+          f"{'ctrl cpu':>21s} {'iter med':>8s} {'no fallback %':>13s} {'cont/cold':>11s} "
+          f"{'wall s':>7s}")
     for kind in args.controllers.split(","):
-        loop, ctrl, nlp, cpu, it, fb = [], [], [], [], [], []
+        loop, ctrl, nlp, cpu, it, fb, rt = [], [], [], [], [], [], []
         t0, c0 = time.perf_counter(), cpu_counters()
         load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
         for cell in args.cells.split(","):
@@ -90,13 +93,15 @@ def main() -> None:
                 cpu.append(d.cpu_time.values[:-1])
                 it.append(d.iterations.values[:-1])
                 fb.append(d.fallback.values[:-1])
-        loop, ctrl, nlp, cpu, it, fb = (np.concatenate(a)
-                                        for a in (loop, ctrl, nlp, cpu, it, fb))
+                rt.append(d.retry.values[:-1])
+        loop, ctrl, nlp, cpu, it, fb, rt = (np.concatenate(a)
+                                            for a in (loop, ctrl, nlp, cpu, it, fb, rt))
         ok = 100.0 * (1.0 - np.nanmean(fb))
         load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
         print(f"{kind:10s} {len(loop):6d} {_stats(1e3 * loop):>21s} {_stats(1e3 * ctrl):>21s} "
               f"{_stats(1e3 * nlp):>21s} {_stats(1e3 * cpu):>21s} {np.nanmedian(it):8.0f} "
-              f"{ok:13.2f} {time.perf_counter() - t0:7.1f}   (load {load0:.2f} -> "
+              f"{ok:13.2f} {int(np.sum(rt == 1)):5d}/{int(np.sum(rt == 2)):<5d}"
+              f"{time.perf_counter() - t0:7.1f}   (load {load0:.2f} -> "
               f"{load1:.2f}, stolen {stolen_share(c0, cpu_counters())})", flush=True)
     print("targets (aware): ctrl median <= 6, p95 <= 20, max < 100; nlp median <= 3; "
           ">= 99.5 % without fallback")

@@ -121,11 +121,13 @@ def test_continuation_resumes_a_capped_warm_solve_and_reaches_the_optimum():
     capped = {"max_iter": 1, "min_step": 1e-6, "continue_iterations": 0}
     _, _, plain = _hard_second_step(capped)
     assert plain.extra["cold_retry"]  # the premise: one iteration is not enough here
+    assert plain.extra["retry"] == "cold"
     ctrl, u, info = _hard_second_step({**capped, "continue_iterations": 60})
-    assert info.success and not info.fallback and info.extra["cold_retry"]
+    assert info.success and not info.fallback
+    assert info.extra["retry"] == "continued" and not info.extra["cold_retry"]
     assert info.iterations <= 1 + 60  # the warm iteration and the continuation only
     _, u_ref, ref = _hard_second_step({"max_iter": 200, "min_step": 1e-6})
-    assert ref.success and not ref.extra["cold_retry"]
+    assert ref.success and ref.extra["retry"] == "none"
     np.testing.assert_allclose(u, u_ref, atol=1e-3)
 
 
@@ -221,3 +223,17 @@ def test_reference_as_array_and_forecast_wind():
     u2, i2 = ctrl.step(leg.x0, 0.0, leg.reference, leg.wind)
     assert i1.success and i2.success
     np.testing.assert_allclose(u1, u2, atol=1e-8)
+
+
+def test_recorder_keeps_each_steps_retry_kind_by_index():
+    """The per-step ``retry`` record is the index of ``info.extra["retry"]`` in RETRY_KINDS."""
+    from sailnav.control.base import RETRY_KINDS
+    from sailnav.loop.recorder import Recorder
+
+    rec = Recorder(4, 10, ("sway",))
+    for kind in (*RETRY_KINDS, None):  # None: a controller that reports no retries
+        info = StepInfo(status="ok", success=True, iterations=1)
+        if kind is not None:
+            info.extra["retry"] = kind
+        rec.add(0.0, np.zeros(8), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(4), info)
+    assert rec.records()["retry"].tolist() == [0, 1, 2, 0]

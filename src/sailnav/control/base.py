@@ -18,10 +18,16 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["REFERENCE_FIELDS", "Controller", "ReferenceWindow", "StepInfo"]
+__all__ = ["REFERENCE_FIELDS", "RETRY_KINDS", "Controller", "ReferenceWindow", "StepInfo"]
 
 REFERENCE_FIELDS = ("x", "y", "psi", "speed")
 """Columns of a reference sample: NED position (m), heading (rad), speed (m/s)."""
+
+RETRY_KINDS = ("none", "continued", "cold")
+"""How a step's solve ended (``info.extra["retry"]``), in the order the attempts are made:
+the first solve's iterate (applied or not), the continuation of a warm-started solve whose
+iterate was not applied, the cold start after that. Controllers without retries report
+``"none"``."""
 
 
 @dataclass(frozen=True)

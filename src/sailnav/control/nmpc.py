@@ -18,7 +18,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from sailnav.control.base import ReferenceWindow, StepInfo
+from sailnav.control.base import RETRY_KINDS, ReferenceWindow, StepInfo
 from sailnav.control.compile import compiled_function, compiled_library, compiled_nlpsol
 from sailnav.control.ocp import NU, NZ, OCP, build_ocp, stage_dynamics
 from sailnav.control.settings import NMPCSettings, parse_nmpc_settings
@@ -26,8 +26,8 @@ from sailnav.control.signs import SignSchedule
 from sailnav.control.tacking import TackPilot
 from sailnav.model.yacht import YachtModel
 
-__all__ = ["ABORTED", "NMPC", "SolveResult", "StatusFallback", "solver_options",
-           "solver_stats"]
+__all__ = ["ABORTED", "NMPC", "RETRY_KINDS", "SolveResult", "StatusFallback",
+           "solver_options", "solver_stats"]
 
 _QP_OPTIONS: dict[str, dict] = {
     # piqp: proximal interior point; sparse backend. Its default tolerances (1e-8, 1e-9)
@@ -58,6 +58,7 @@ _FATROP_FLAGS = {0: "Solve_Succeeded", 1: "Maximum_Iterations_Exceeded"}
 
 
 ABORTED = "Aborted_Without_Status"
+
 """The status :func:`solver_stats` gives a call that ended without one of its own."""
 
 
@@ -151,6 +152,10 @@ class SolveResult:
     retried
         Whether the warm-started solve's iterate was not applied and a continuation or a
         cold start was tried.
+    retry
+        The last attempt of the step: ``"none"`` (the first solve's iterate, applied or
+        not), ``"continued"`` (the continuation of the warm solve) or ``"cold"`` (the cold
+        start after a warm solve). One of :data:`RETRY_KINDS`.
     w, lam_x, lam_g
         Primal solution and the multipliers of the bounds and the constraints (``None``
         when no solve ran).
@@ -167,6 +172,7 @@ class SolveResult:
     iterations: int
     violation: float
     retried: bool = False
+    retry: str = "none"
     w: np.ndarray | None = None
     lam_x: np.ndarray | None = None
     lam_g: np.ndarray | None = None
@@ -572,7 +578,8 @@ class NMPC:
             res = SolveResult.failed(f"exception: {exc}")
         info = StepInfo(status=res.status, success=res.ok, iterations=res.iterations)
         info.extra.update(constraint_violation=float(res.violation), signs=sign,
-                          cold_retry=res.retried, tack_suspended=suspended,
+                          cold_retry=res.retry == "cold", retry=res.retry,
+                          tack_suspended=suspended,
                           soft_shortfall=res.shortfall, solver_time=res.solver_time,
                           surge_gated=n_gated)
         if self.pilot is not None:
@@ -671,13 +678,17 @@ class NMPC:
         iters = 0
         t_solver = 0.0
         resume: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        retry = "none"
         while True:
             cold = self._w is None and resume is None
             if resume is not None:
                 (w0, lam_x0, lam_g0), resume = resume, None
                 self._last_solver = self._continue_solver
                 resumed = True
+                retry = "continued"
             else:
+                if retried:
+                    retry = "cold"
                 w0, lam_x0, lam_g0 = self._warm_start(z0, wind_h)
                 self._last_solver = self._init_solver if cold else self.solver
                 resumed = False
@@ -697,7 +708,8 @@ class NMPC:
                                                    warm=not (cold or resumed))
             if ok or cold:
                 return SolveResult(ok=ok, status=status, iterations=iters, violation=viol,
-                                   retried=retried, w=w, lam_x=lam_x, lam_g=lam_g,
+                                   retried=retried, retry=retry, w=w, lam_x=lam_x,
+                                   lam_g=lam_g,
                                    cost=float(sol["f"]), shortfall=shortfall,
                                    solver_time=t_solver)
             retried = True

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from sailnav.control.base import StepInfo
+from sailnav.control.base import RETRY_KINDS, StepInfo
 from sailnav.study.result import MARGIN_NAMES
 
 __all__ = ["Recorder"]
@@ -50,6 +50,9 @@ class Recorder:
         self.iterations = np.zeros(n_steps)
         self.success = np.zeros(n_steps, dtype=bool)
         self.fallback = np.zeros(n_steps, dtype=bool)
+        self.retry = np.zeros(n_steps, dtype=int)
+        """The solve's last attempt, the index of ``info.extra["retry"]`` in
+        :data:`~sailnav.control.base.RETRY_KINDS` (0 for controllers without retries)."""
         self.max_slack = np.zeros(n_steps)
         self.cost = np.zeros(n_steps)
         self.step_time = np.zeros(n_steps)
@@ -84,6 +87,7 @@ class Recorder:
         self.iterations[k] = info.iterations
         self.success[k] = info.success
         self.fallback[k] = info.fallback
+        self.retry[k] = RETRY_KINDS.index(info.extra.get("retry", "none"))
         self.max_slack[k] = info.max_slack
         self.cost[k] = info.cost
         self.step_time[k] = step_time
@@ -105,6 +109,6 @@ class Recorder:
         return {k: getattr(self, k)[:n] for k in (
             "t", "x", "x_est", "u", "wind", "wind_meas", "ref", "solve_time", "solver_time",
             "iterations",
-            "success", "fallback", "max_slack", "cost", "step_time", "cpu_time", "leg",
+            "success", "fallback", "retry", "max_slack", "cost", "step_time", "cpu_time", "leg",
             "pred_margin_min",
             "predicted")} | {"decisions": list(self.decisions)}

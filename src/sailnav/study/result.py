@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from sailnav.control.base import RETRY_KINDS
 from sailnav.errors import OutputError
 from sailnav.exitcodes import FALLBACK_WARN_FRACTION, ExitCode
 from sailnav.io import (
@@ -121,6 +122,11 @@ def _by_deadline(scenario: dict, arrival: float) -> float:
     if deadline is None:
         return float("nan")
     return float(bool(np.isfinite(arrival) and arrival <= float(deadline)))
+
+
+def _retry(ds: xr.Dataset) -> np.ndarray:
+    """The per-step ``retry`` record (0 where a run saved before it existed)."""
+    return ds["retry"].values if "retry" in ds else np.zeros(ds.sizes.get("time", 0))
 
 
 def _timing(prefix: str, ms: np.ndarray, with_min: bool = False) -> dict[str, float]:
@@ -249,6 +255,7 @@ class RunResult:
             iterations=("time", pad(records["iterations"])),
             solve_success=("time", pad(np.asarray(records["success"], dtype=float))),
             fallback=("time", pad(np.asarray(records["fallback"], dtype=float))),
+            retry=("time", pad(np.asarray(records.get("retry", np.zeros(n)), dtype=float))),
             max_slack=("time", pad(records["max_slack"])),
             cost=("time", pad(records["cost"])),
         )
@@ -261,6 +268,9 @@ class RunResult:
             data[f"pred_margin_{name}"] = ("time", pad(pred_margins[:, j] if n else []))
         ds = xr.Dataset(data, coords={"time": t})
         ds["time"].attrs["units"] = "s"
+        ds["retry"].attrs.update(
+            description="how the step's solve ended", flag_values=[0, 1, 2],
+            flag_meanings=" ".join(RETRY_KINDS))
         pred = np.asarray(records.get("predicted", []), dtype=float)
         if pred.size:
             pred = np.concatenate([pred, np.full((1, *pred.shape[1:]), np.nan)])
@@ -344,6 +354,9 @@ class RunResult:
             "time_low_controllability_stalled": float(np.sum(dt[low & stalled])),
             "time_low_controllability_sailing": float(np.sum(dt[low & ~stalled])),
             "fallbacks": int(np.nansum(ds.fallback.values)),
+            # the solves that were not applied at once (RETRY_KINDS: 1 continued, 2 cold)
+            "continuations": int(np.sum(_retry(ds) == 1)),
+            "cold_retries": int(np.sum(_retry(ds) == 2)),
             "fallback_share": float(np.nansum(ds.fallback.values)) / max(len(dt), 1),
             "success_rate": float(np.nanmean(ds.solve_success.values[:-1])) if len(dt) else 1.0,
             "max_slack": float(np.nanmax(ds.max_slack.values)) if len(dt) else 0.0,

@@ -152,7 +152,8 @@ def plot_fan(res: StudyResult, scenario: str, path: str | Path | None = None,
         ax.set_ylim(cy - half, cy + half)
         ax.set_aspect("equal", adjustable="box")
     axs[0][0].set_ylabel("North x (m)")
-    axs[0][0].legend(fontsize=8, loc="best")
+    if axs[0][0].get_legend_handles_labels()[0]:  # no median line where no run has a path
+        axs[0][0].legend(fontsize=8, loc="best")
     fig.suptitle(f"{scenario}: realised trajectories over seeds")
     if path is not None:
         save_figure(fig, path)

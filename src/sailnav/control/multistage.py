@@ -39,7 +39,7 @@ from sailnav.control.branches import (
 )
 from sailnav.control.multistage_ocp import MultistageOCP, build_multistage_ocp
 from sailnav.control.multistage_settings import MultistageSettings, parse_multistage_settings
-from sailnav.control.nmpc import NMPC, SolveResult, StatusFallback
+from sailnav.control.nmpc import NMPC, SolveResult
 from sailnav.control.ocp import OCP
 from sailnav.control.settings import NMPCSettings, parse_nmpc_settings
 from sailnav.model.yacht import YachtModel
@@ -118,6 +118,13 @@ class MultistageNMPC(NMPC):
 
     solver_name = "multistage"
 
+    regularised_cold = True
+    """From a roll-out guess, sqpmethod's eigen-clip convexification of the tree has been seen
+    to abort the first iteration without a return status (the comparison case at t = 0,
+    M = 3, with every QP solver); the same cold solve regularised instead runs. It is the
+    cold solve's second attempt only: as the first it fails far more often (sigma10 cell,
+    M = 1: 24 fallbacks in 90 s against 0 with eigen-clip)."""
+
     def __init__(self, model: YachtModel, settings: NMPCSettings | dict | None = None,
                  multistage: MultistageSettings | dict | None = None,
                  margin_fn: ca.Function | None = None,
@@ -134,19 +141,6 @@ class MultistageNMPC(NMPC):
         self._scenario_stats = TreeStatistics()
         super().__init__(model, settings, margin_fn, prediction_model)
         self._shift_w, self._shift_g = _tree_shift(self.ocp)
-        plugin, opts = self._solver_options(full=True, cold=True)
-        if opts.get("convexify_strategy") == "eigen-clip":
-            # From a roll-out guess, sqpmethod's eigen-clip convexification of the tree has
-            # been seen to abort the first iteration without a return status (the
-            # comparison case at t = 0, M = 3, with every QP solver); the same cold solve
-            # regularised instead runs. It is the cold solve's second attempt only: as the
-            # first it fails far more often (sigma10 cell, M = 1: 24 fallbacks in 90 s
-            # against 0 with eigen-clip).
-            opts = {**opts, "convexify_strategy": "regularize"}
-            if self._hess is not None:
-                opts["hess_lag"] = self._hess
-            self._init_solver = StatusFallback(
-                self._init_solver, self._make_solver(plugin, opts, self._library))
         base = self.ocp.base
         # Every branch's cost in one call of the base cost, expanded and mapped over the
         # branches (a call of the base problem's MX Function per branch took ~10 times as

@@ -149,9 +149,6 @@ class SolveResult:
         Iterations of every attempt together.
     violation
         Largest violation of a hard constraint or a bound (NaN: not finite).
-    retried
-        Whether the warm-started solve's iterate was not applied and a continuation or a
-        cold start was tried.
     retry
         The last attempt of the step: ``"none"`` (the first solve's iterate, applied or
         not), ``"continued"`` (the continuation of the warm solve) or ``"cold"`` (the cold
@@ -171,7 +168,6 @@ class SolveResult:
     status: str
     iterations: int
     violation: float
-    retried: bool = False
     retry: str = "none"
     w: np.ndarray | None = None
     lam_x: np.ndarray | None = None
@@ -179,6 +175,11 @@ class SolveResult:
     cost: float = float("nan")
     shortfall: float = 0.0
     solver_time: float = 0.0
+
+    @property
+    def retried(self) -> bool:
+        """Whether a continuation or a cold start followed the warm-started solve."""
+        return self.retry != "none"
 
     @classmethod
     def failed(cls, status: str) -> SolveResult:
@@ -320,30 +321,19 @@ class NMPC:
                 hess = opts["hess_lag"].expand()
         if hess is not None:
             opts["hess_lag"] = hess
+        self._library, self._hess = library, hess
         self.solver = self._make_solver(plugin, opts, library)
         # A cold start (the first step, a retry) gets a larger iteration cap; the real-time
         # iteration starts (and restarts after a failure) from a full solve.
-        plugin, opts_cold = self._solver_options(full=True, cold=True)
-        if hess is not None:
-            opts_cold["hess_lag"] = hess
-        self._init_solver = self._make_solver(plugin, opts_cold, library)
+        self._init_solver = self._full_solver(cold=True, regularised=self.regularised_cold)
         self._continue_solver: ca.Function | StatusFallback | None = None
         """The continuation of a warm-started solve whose iterate is not applied
-        (``settings.continue_iterations``; ``None``: off)."""
+        (``settings.continue_iterations``; ``None``: off). A warm solve that aborted (its
+        eigen-clip convexification failing at the first iterate) aborts again from the same
+        point, so the continuation then runs regularised."""
         if self.settings.continue_iterations > 0:
-            plugin, opts_cont = self._solver_options(
-                full=True, cap=self.settings.continue_iterations)
-            if hess is not None:
-                opts_cont["hess_lag"] = hess
-            self._continue_solver = self._make_solver(plugin, opts_cont, library)
-            if opts_cont.get("convexify_strategy") == "eigen-clip":
-                # A warm solve that aborted (its eigen-clip convexification failing at the
-                # first iterate) aborts again from the same point: the continuation then
-                # runs regularised.
-                opts_cont = {**opts_cont, "convexify_strategy": "regularize"}
-                self._continue_solver = StatusFallback(
-                    self._continue_solver, self._make_solver(plugin, opts_cont, library))
-        self._library, self._hess = library, hess
+            self._continue_solver = self._full_solver(
+                cap=self.settings.continue_iterations, regularised=True)
         self._last_solver = self.solver
         c = self.settings.constraints
         soft = c.soft if c is not None else True
@@ -367,6 +357,10 @@ class NMPC:
     solver_name = "nmpc"
     """Name of the solver and of its compiled library."""
 
+    regularised_cold = False
+    """Whether a cold solve that aborts is repeated with ``convexify_strategy =
+    "regularize"`` (eigen-clip convexification only)."""
+
     def _build_problem(self, margin_fn: ca.Function | None) -> OCP:
         """The NLP the controller solves (a subclass may build another with OCP's fields)."""
         return build_ocp(self.prediction_model, self.settings, margin_fn)
@@ -375,6 +369,22 @@ class NMPC:
                         cap: int | None = None) -> tuple[str, dict]:
         """:func:`solver_options` of this controller's problem (a subclass may amend them)."""
         return solver_options(self.settings, self.ocp, full=full, cold=cold, cap=cap)
+
+    def _full_solver(self, cold: bool = False, cap: int | None = None,
+                     regularised: bool = False) -> ca.Function | StatusFallback:
+        """A full solve's ``nlpsol`` (cold cap, or ``cap``) on the built library and Hessian.
+
+        ``regularised``: wrapped in a :class:`StatusFallback` that repeats an aborted solve
+        with ``convexify_strategy = "regularize"`` (where the strategy is eigen-clip).
+        """
+        plugin, opts = self._solver_options(full=True, cold=cold, cap=cap)
+        if self._hess is not None:
+            opts["hess_lag"] = self._hess
+        solver = self._make_solver(plugin, opts, self._library)
+        if regularised and opts.get("convexify_strategy") == "eigen-clip":
+            opts = {**opts, "convexify_strategy": "regularize"}
+            solver = StatusFallback(solver, self._make_solver(plugin, opts, self._library))
+        return solver
 
     def _make_solver(self, plugin: str, opts: dict, library: object) -> ca.Function:
         name = self.solver_name
@@ -674,27 +684,16 @@ class NMPC:
         (``settings.continue_iterations``); if that fails too, a cold start follows.
         """
         ocp = self.ocp
-        retried = False
         iters = 0
         t_solver = 0.0
-        resume: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         retry = "none"
+        solver = self._init_solver if self._w is None else self.solver
+        w0, lam_x0, lam_g0 = self._warm_start(z0, wind_h)
         while True:
-            cold = self._w is None and resume is None
-            if resume is not None:
-                (w0, lam_x0, lam_g0), resume = resume, None
-                self._last_solver = self._continue_solver
-                resumed = True
-                retry = "continued"
-            else:
-                if retried:
-                    retry = "cold"
-                w0, lam_x0, lam_g0 = self._warm_start(z0, wind_h)
-                self._last_solver = self._init_solver if cold else self.solver
-                resumed = False
+            self._last_solver = solver
             t0 = time.perf_counter()
-            sol = self._last_solver(x0=w0, p=p, lbx=ocp.lbx, ubx=ocp.ubx, lbg=ocp.lbg,
-                                    ubg=ocp.ubg, lam_x0=lam_x0, lam_g0=lam_g0)
+            sol = solver(x0=w0, p=p, lbx=ocp.lbx, ubx=ocp.ubx, lbg=ocp.lbg, ubg=ocp.ubg,
+                         lam_x0=lam_x0, lam_g0=lam_g0)
             t_solver += time.perf_counter() - t0
             stats = self._stats()
             w = np.asarray(sol["x"]).ravel()
@@ -703,22 +702,24 @@ class NMPC:
             lam_g = np.asarray(sol["lam_g"]).ravel()
             status = _status_name(stats.get("return_status", "unknown"))
             iters += int(stats.get("iter_count", 0))
-            # a continuation is a full solve: tested as one, also after a real-time iteration
+            # only the warm solve is tested as a real-time iterate; the others are full solves
             ok, viol, shortfall = self._acceptable(stats, status, w, g,
-                                                   warm=not (cold or resumed))
-            if ok or cold:
+                                                   warm=solver is self.solver)
+            if ok or solver is self._init_solver:
                 return SolveResult(ok=ok, status=status, iterations=iters, violation=viol,
-                                   retried=retried, retry=retry, w=w, lam_x=lam_x,
-                                   lam_g=lam_g,
+                                   retry=retry, w=w, lam_x=lam_x, lam_g=lam_g,
                                    cost=float(sol["f"]), shortfall=shortfall,
                                    solver_time=t_solver)
-            retried = True
-            if (not resumed and self._continue_solver is not None
+            if (solver is self.solver and self._continue_solver is not None
                     and np.isfinite(viol) and np.all(np.isfinite(lam_x))
                     and np.all(np.isfinite(lam_g))):
-                resume = (w, lam_x, lam_g)  # the warm solve goes on from where it stopped
+                # the warm solve goes on from where it stopped
+                solver, retry = self._continue_solver, "continued"
+                w0, lam_x0, lam_g0 = w, lam_x, lam_g
             else:
                 self._w = None  # the retry starts from the model's roll-out
+                solver, retry = self._init_solver, "cold"
+                w0, lam_x0, lam_g0 = self._warm_start(z0, wind_h)
 
     def _acceptable(self, stats: dict, status: str, w: np.ndarray, g: np.ndarray,
                     warm: bool = True) -> tuple[bool, float, float]:

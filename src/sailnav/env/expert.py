@@ -21,13 +21,9 @@ from sailnav.control.base import ReferenceWindow, StepInfo
 from sailnav.env.spaces import ActionMap
 from sailnav.env.yacht_env import EnvSettings, resolve_scenario
 from sailnav.study import cache
-from sailnav.study.scenario import NMPC_KINDS, Scenario
+from sailnav.study.scenario import NMPC_KINDS, NMPCKind, Scenario
 
 __all__ = ["NMPCExpert"]
-
-ExpertKind = Literal["baseline", "aware", "multistage"]
-"""The controller kinds an expert can be: the scenario's NMPC kinds (``NMPC_KINDS``)."""
-
 
 class NMPCExpert:
     """The scenario's NMPC as a policy on the environment's observations.
@@ -52,7 +48,7 @@ class NMPCExpert:
     """
 
     def __init__(self, scenario: str | Path | Scenario,
-                 kind: ExpertKind | None = None, *,
+                 kind: NMPCKind | None = None, *,
                  action: Literal["continuous", "discrete"] = "continuous",
                  rudder_levels: int = 5, sheet_levels: int = 5):
         sc = resolve_scenario(scenario)
@@ -75,7 +71,7 @@ class NMPCExpert:
         self.inputs = np.zeros(2)
 
     @classmethod
-    def from_env(cls, env: Any, kind: ExpertKind | None = None
+    def from_env(cls, env: Any, kind: NMPCKind | None = None
                  ) -> NMPCExpert:
         """The expert for a (possibly wrapped) :class:`~sailnav.env.yacht_env.YachtEnv`."""
         base = env.unwrapped

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 from pydantic import Field, field_validator, model_validator
 
@@ -48,12 +48,14 @@ __all__ = [
 ]
 
 
-CONTROLLER_KINDS = ("baseline", "aware", "los", "multistage")
+ControllerKind = Literal["baseline", "aware", "los", "multistage"]
+CONTROLLER_KINDS: tuple[str, ...] = get_args(ControllerKind)
 """``baseline``: the paper's NMPC (eq 2); ``aware``: the controllability-aware NMPC (eq 20);
 ``los``: line-of-sight guidance (Jaulin & Le Bars); ``multistage``: the scenario-tree NMPC
 under wind uncertainty (``[controller.multistage]``; controllability rows on unless
 ``multistage.aware = false``)."""
-NMPC_KINDS = ("baseline", "aware", "multistage")
+NMPCKind = Literal["baseline", "aware", "multistage"]
+NMPC_KINDS: tuple[str, ...] = get_args(NMPCKind)
 """The kinds that are an NMPC (``controller.nmpc`` applies)."""
 
 DOMAIN = 1.0e4
@@ -189,7 +191,7 @@ class ControllerSpec(Strict):
     to ``kind = "multistage"``; its ``robust_horizon`` must not exceed ``nmpc.horizon``.
     """
 
-    kind: Literal["baseline", "aware", "los", "multistage"] = "aware"
+    kind: ControllerKind = "aware"
     nmpc: NMPCSettings = Field(default_factory=dict, validate_default=True)
     los: LOSSettings = LOSSettings()
     multistage: MultistageSettings | None = None

@@ -65,7 +65,7 @@ import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 import numpy as np
 from pydantic import (
@@ -79,7 +79,7 @@ from pydantic import (
 from sailnav.errors import ConfigError, clean_key, format_validation_error, load_toml
 from sailnav.model.yacht import STATE_NAMES
 from sailnav.schema import Strict
-from sailnav.study.scenario import Scenario, load_scenario
+from sailnav.study.scenario import ControllerKind, Scenario, load_scenario
 
 __all__ = [
     "KEEPABLE",
@@ -249,7 +249,7 @@ class ControllerEntry(Strict):
     ``[controller.multistage]`` tables.
     """
 
-    kind: Literal["baseline", "aware", "los", "multistage"]
+    kind: ControllerKind
     label: str | None = None
     nmpc: dict[str, Any] = {}
     los: dict[str, Any] = {}

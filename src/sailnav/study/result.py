@@ -316,6 +316,7 @@ class RunResult:
         dt = np.diff(t)
         low = np.abs(np.rad2deg(ds.aw_angle.values[:-1])) < LOW_CONTROLLABILITY_DEG
         stalled = ds.u.values[:-1] < STALL_SPEED
+        retry = _retry(ds)
         st = ds.solve_time.values[:-1] * 1e3
         sp = ds.step_time.values[:-1] * 1e3 if "step_time" in ds else np.full(len(dt), np.nan)
         fb = np.nan_to_num(ds.fallback.values[:-1]).astype(bool)
@@ -355,8 +356,8 @@ class RunResult:
             "time_low_controllability_sailing": float(np.sum(dt[low & ~stalled])),
             "fallbacks": int(np.nansum(ds.fallback.values)),
             # the solves that were not applied at once (RETRY_KINDS: 1 continued, 2 cold)
-            "continuations": int(np.sum(_retry(ds) == 1)),
-            "cold_retries": int(np.sum(_retry(ds) == 2)),
+            "continuations": int(np.sum(retry == 1)),
+            "cold_retries": int(np.sum(retry == 2)),
             "fallback_share": float(np.nansum(ds.fallback.values)) / max(len(dt), 1),
             "success_rate": float(np.nanmean(ds.solve_success.values[:-1])) if len(dt) else 1.0,
             "max_slack": float(np.nanmax(ds.max_slack.values)) if len(dt) else 0.0,

@@ -6,9 +6,12 @@ evaluations per second (reported); the model's polar, one wind speed over 37 ang
 
 import time
 
+import casadi as ca
 import numpy as np
 from _timing import best_of
 
+from sailnav.control.compile import compiled_function
+from sailnav.control.ocp import stage_dynamics
 from sailnav.model.vpp import compute_polar
 from sailnav.model.yacht import YachtModel
 from sailnav.sim.simulate import Plant, simulate
@@ -51,9 +54,32 @@ def main():
     sim_best = best_of(lambda: simulate(plant, x0, law, 45.0, 0.2))[0]
     print(f"  inside the simulator (4 per RK4 step): {4 * 900 / sim_best:,.0f} /s")
 
+    print("== NMPC stage: RK4 over 0.2 s on the smooth model, compiled, per stage")
+    for label, us in stage_costs(model.smooth_variant).items():
+        print(f"  {label}: {us:.2f} us")
+
     print("== model polar: one wind speed over 37 angles (target < 5 s)")
     b, m = best_of(lambda: compute_polar(model, 4.0), n=3)
     print(f"  best {b:.2f} s, median {m:.2f} s [{'ok' if b < 5 else 'MISSED'}]")
+
+
+def stage_costs(model, n=2000):
+    """Microseconds per stage of the NMPC's shooting step and of its Jacobian.
+
+    The step and its Jacobian with respect to the augmented state and the input are mapped
+    over ``n`` stages and compiled as the NMPC compiles its functions, so the figure is the
+    generated code's, without Python's call overhead.
+    """
+    phi = stage_dynamics(model, 0.2, 1)
+    z, u, w = (ca.MX.sym(k, phi.size1_in(i)) for i, k in enumerate("zuw"))
+    jac = ca.Function("stage_jacobian", [z, u, w], [ca.jacobian(phi(z, u, w), ca.vertcat(z, u))])
+    zs = np.tile(np.r_[0, 0, 0.05, 0.3, 2.0, 0.05, 0.0, 0.01, 0.0, 0.5], (n, 1)).T
+    us, ws = np.tile([0.0, 0.5], (n, 1)).T, np.tile([4.0, 2.5], (n, 1)).T
+    out = {}
+    for label, f in (("step", phi), ("Jacobian", jac)):
+        fc, _ = compiled_function(f.map(n))
+        out[label] = best_of(lambda fc=fc: fc(zs, us, ws))[0] / n * 1e6
+    return out
 
 
 if __name__ == "__main__":

@@ -51,6 +51,9 @@ def test_table_names():
     assert table_name("keel_cl_bspline") == "C_L_keel"
     assert table_name("sail_cd_bspline") == "C_D_sail"
     assert table_name("hull_resistance_bspline") == "F_rh"
+    assert table_name("sail_clcd_bspline[0]") == "C_L_sail"
+    assert table_name("keel_clcd_coef[1]") == "C_D_keel"
+    assert table_name("other[2]") == "other_2"
 
 
 def test_model_force_groups_match_casadi(model):

@@ -42,6 +42,24 @@ def test_bspline_interpolates_nodes_and_stays_close(name, table, kind):
         assert diff["between"] < 0.02  # documented bound (docs/model.md)
 
 
+@pytest.mark.parametrize("kind", ["pchip", "bspline"])
+@pytest.mark.parametrize(("name", "table", "fin"), TABLES)
+def test_pair_of_coefficients_is_each_table_exactly(name, table, fin, kind):
+    """One look-up for C_L and C_D gives each table's own interpolant, derivatives included."""
+    a, cl, cd = full_table(table, fin)
+    x = ca.SX.sym("x")
+    pair = coefficient_function("p", a, np.c_[cl, cd], kind)(x)
+    single = ca.vertcat(coefficient_function("l", a, cl, kind)(x),
+                        coefficient_function("d", a, cd, kind)(x))
+    outs = [lambda e: e, lambda e: ca.jacobian(e, x),
+            lambda e: ca.vertcat(*[ca.hessian(e[i], x)[0] for i in range(2)])]
+    f = ca.Function("f", [x], [o(pair) for o in outs] + [o(single) for o in outs])
+    xs = np.random.default_rng(1).uniform(-3 * np.pi, 3 * np.pi, 400)
+    res = [np.asarray(r) for r in f.map(xs.size)(xs)]
+    for got, want in zip(res[:3], res[3:], strict=True):
+        np.testing.assert_array_equal(got, want)
+
+
 def second_derivative_jump(kind, a, vals, node):
     x = ca.SX.sym("x")
     f = coefficient_function("c", a, vals, kind)

@@ -43,12 +43,22 @@ def table_name(casadi_name: str) -> str:
 
     The interpolant suffixes of :mod:`sailnav.model.tables` are dropped and the foil tables
     get coefficient names: ``keel_cl_bspline`` -> ``C_L_keel``, ``sail_cd_bspline`` ->
-    ``C_D_sail``, ``hull_resistance_bspline`` -> ``F_rh``; other names are kept.
+    ``C_D_sail``, ``hull_resistance_bspline`` -> ``F_rh``. A function of several outputs
+    is named with its output's index in brackets: a foil's pair of coefficients,
+    ``sail_clcd_bspline[0]`` -> ``C_L_sail`` and ``[1]`` -> ``C_D_sail``; another,
+    ``name[j]`` -> ``name_j``. Other names are kept.
     """
-    name = casadi_name
+    name, output = casadi_name, None
+    if name.endswith("]") and "[" in name:
+        name, _, index = name[:-1].rpartition("[")
+        output = int(index)
     for suffix in ("_bspline", "_coef"):
         if name.endswith(suffix):
             name = name[: -len(suffix)]
+    if name.endswith("_clcd") and output in (0, 1):
+        return f"{('C_L', 'C_D')[output]}_{name[: -len('_clcd')]}"
+    if output is not None:
+        return f"{name}_{output}"
     if name == "hull_resistance":
         return "F_rh"
     for coef, label in (("_cl", "C_L"), ("_cd", "C_D")):
@@ -219,8 +229,8 @@ def function_to_sympy(f: ca.Function, args: Sequence[Sequence[sp.Expr]] | None =
         SymPy expressions for the nonzeros of every input, in order (``None``: symbols
         ``i{k}_{j}``).
     rename
-        Maps the name of a called CasADi function to the SymPy function name (functions with
-        several output nonzeros get ``_{j}`` appended).
+        Maps the name of a called CasADi function to the SymPy function name; a function
+        with several output nonzeros is asked once per output, as ``name[j]``.
     exact
         Turn floating-point constants into exact rationals.
     recognize_pi
@@ -293,7 +303,7 @@ def function_to_sympy(f: ca.Function, args: Sequence[Sequence[sp.Expr]] | None =
             for j, w in enumerate(outs):
                 if w < 0:
                     continue
-                name = rename(g.name()) + (f"_{j}" if n_out > 1 else "")
+                name = rename(g.name() if n_out == 1 else f"{g.name()}[{j}]")
                 tables.setdefault(name, TableFunction(g, j, len(call_args)))
                 work[w] = sp.Function(name, real=True)(*call_args)
         else:

@@ -62,12 +62,19 @@ def _wrap(x: ca.SX) -> ca.SX:
     return ca.atan2(ca.sin(x), ca.cos(x))
 
 
+def _columns(values: np.ndarray) -> np.ndarray:
+    """The table values as an (n_nodes, n_outputs) array."""
+    v = np.asarray(values, dtype=float)
+    return v[:, None] if v.ndim == 1 else v
+
+
 def _pchip_function(name: str, nodes: np.ndarray, values: np.ndarray,
                     periodic: bool) -> ca.Function:
     """Exact pchip as a CasADi function: interval index, then a cubic in the local offset."""
-    pp = PchipInterpolator(nodes, values)
-    coef = pp.c  # (4, n-1): c0 t^3 + c1 t^2 + c2 t + c3
-    n_int = coef.shape[1]
+    cols = _columns(values)
+    pp = PchipInterpolator(nodes, cols, axis=0)
+    coef = pp.c  # (4, n-1, m): c0 t^3 + c1 t^2 + c2 t + c3
+    n_int, m = coef.shape[1], coef.shape[2]
     x = ca.SX.sym("alpha")
     xw = _wrap(x) if periodic else x
     h = np.diff(nodes)
@@ -77,20 +84,23 @@ def _pchip_function(name: str, nodes: np.ndarray, values: np.ndarray,
     else:
         k = sum(ca.if_else(xw >= b, 1, 0) for b in nodes[1:-1])
     k = ca.fmin(ca.fmax(k, 0), n_int - 1)
-    # Exact coefficient look-up at an integer index through a linear interpolant.
-    table = np.vstack([coef, nodes[:-1]])  # (5, n_int)
+    # Exact coefficient look-up at an integer index through a linear interpolant: per
+    # interval the 4 coefficients of every output, then the interval's left node.
+    table = np.vstack([coef.transpose(0, 2, 1).reshape(4 * m, n_int), nodes[:-1]])
     lookup = ca.interpolant(f"{name}_coef", "linear", [np.arange(n_int, dtype=float)],
                             table.T.ravel().tolist())
     c = lookup(k)
-    t = xw - c[4]
-    val = ((c[0] * t + c[1]) * t + c[2]) * t + c[3]
+    t = xw - c[4 * m]
+    val = ca.vertcat(*[((c[j] * t + c[m + j]) * t + c[2 * m + j]) * t + c[3 * m + j]
+                       for j in range(m)])
     return ca.Function(name, [x], [val], ["alpha"], ["c"])
 
 
 def _bspline_function(name: str, nodes: np.ndarray, values: np.ndarray,
                       periodic: bool) -> ca.Function:
     x = ca.SX.sym("alpha")
-    spl = ca.interpolant(f"{name}_bspline", "bspline", [nodes.tolist()], values.tolist())
+    spl = ca.interpolant(f"{name}_bspline", "bspline", [nodes.tolist()],
+                         _columns(values).ravel().tolist())
     return ca.Function(name, [x], [spl(_wrap(x) if periodic else x)], ["alpha"], ["c"])
 
 
@@ -103,7 +113,10 @@ def coefficient_function(name: str, nodes: np.ndarray, values: np.ndarray,
     name
         Function name (appears in generated code and in the SymPy export).
     nodes, values
-        Table nodes and values, e.g. a full-range table from :func:`full_table`.
+        Table nodes and values, e.g. a full-range table from :func:`full_table`. ``values``
+        of shape ``(n_nodes, m)`` gives one function of ``m`` outputs (e.g. a foil's
+        ``C_L`` and ``C_D``): one look-up for all of them, each output the same interpolant
+        as its own table would give.
     kind
         ``"pchip"`` (exact, C1) or ``"bspline"`` (smooth, C2).
     periodic

@@ -58,8 +58,7 @@ def _clamp_smooth(x: ca.SX, lo: ca.SX, hi: ca.SX, eps: float) -> ca.SX:
 
 @dataclass(frozen=True)
 class _Foil:
-    cl: ca.Function
-    cd: ca.Function
+    coef: ca.Function  # alpha -> [C_L, C_D], one table look-up for both
     area: float
     induced: float  # A / (2 pi zeta d^2), 0 for the sail
 
@@ -120,8 +119,8 @@ class YachtModel:
         nodes, cl, cd = full_table(p, kind)
         t = self.options.tables
         induced = 0.0 if kind == "sail" else p.area / (2 * np.pi * p.efficiency * p.span**2)
-        return _Foil(coefficient_function(f"{name}_cl", nodes, cl, t),
-                     coefficient_function(f"{name}_cd", nodes, cd, t), p.area, induced)
+        return _Foil(coefficient_function(f"{name}_clcd", nodes, np.c_[cl, cd], t), p.area,
+                     induced)
 
     def _abs_times(self, a: ca.SX) -> ca.SX:
         """``a |a|``, smoothed when requested."""
@@ -176,8 +175,9 @@ class YachtModel:
             delta_s = ca.fmin(ca.fmax(alpha_aw, -sheet), sheet)
         alpha_s = alpha_aw - delta_s
         q_s = 0.5 * env.rho_air * sail.area * v_aw2
-        lift_s = q_s * sail.cl(alpha_s)
-        drag_s = q_s * sail.cd(alpha_s)
+        cl_s, cd_s = ca.vertsplit(sail.coef(alpha_s))
+        lift_s = q_s * cl_s
+        drag_s = q_s * cd_s
         fxs = lift_s * ca.sin(alpha_aw) - drag_s * ca.cos(alpha_aw)
         fys = lift_s * ca.cos(alpha_aw) + drag_s * ca.sin(alpha_aw)
         tau_sail = ca.vertcat(fxs, fys, -fys * zs,
@@ -192,9 +192,9 @@ class YachtModel:
         alpha_ar = ca.atan2(v_arv, -v_aru)
         alpha_r = alpha_ar - delta_r
         q_r = 0.5 * env.rho_water * rud.area * (v_aru**2 + v_arv**2)
-        cl_r = rud.cl(alpha_r)
+        cl_r, cd_r = ca.vertsplit(rud.coef(alpha_r))
         lift_r = q_r * cl_r
-        drag_r = q_r * (rud.cd(alpha_r) + cl_r**2 * rud.induced)
+        drag_r = q_r * (cd_r + cl_r**2 * rud.induced)
         fxr = lift_r * ca.sin(alpha_ar) - drag_r * ca.cos(alpha_ar)
         fyr = lift_r * ca.cos(alpha_ar) + drag_r * ca.sin(alpha_ar)
         tau_rudder = ca.vertcat(fxr, fyr, -fyr * zr, fyr * xr)
@@ -206,9 +206,9 @@ class YachtModel:
         v_akv = -sv - sr * xk + sp * zk
         alpha_ak = ca.atan2(v_akv, -v_aku)
         q_k = 0.5 * env.rho_water * keel.area * (v_aku**2 + v_akv**2)
-        cl_k = keel.cl(alpha_ak)
+        cl_k, cd_k = ca.vertsplit(keel.coef(alpha_ak))
         lift_k = q_k * cl_k
-        drag_k = q_k * (keel.cd(alpha_ak) + cl_k**2 * keel.induced)
+        drag_k = q_k * (cd_k + cl_k**2 * keel.induced)
         side_k = lift_k * ca.cos(alpha_ak) + drag_k * ca.sin(alpha_ak)
         tau_keel = ca.vertcat(lift_k * ca.sin(alpha_ak) - drag_k * ca.cos(alpha_ak),
                               side_k, side_k * abs(zk), side_k * xk)

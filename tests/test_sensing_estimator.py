@@ -118,3 +118,22 @@ def test_a_prediction_that_is_not_finite_restarts_the_ekf_from_the_readings(mode
     ekf.update(0, rd, np.zeros(2), np.array([5.0, 2.0]))
     x = ekf.update(1, rd, np.zeros(2), np.array([np.nan, 2.0]))
     np.testing.assert_array_equal(x, [1.0, 2.0, 0.1, 0.2, 3.0, 0.1, 0.0, 0.01])
+
+
+def test_the_ekf_prediction_is_the_model_step_and_its_jacobian_built_once_per_model(model):
+    from sailnav.sensing.ekf import prediction_function
+
+    f = prediction_function(model, DT)
+    assert prediction_function(model, DT) is f
+    assert prediction_function(YachtModel(), DT) is not f
+    x0, u, w = np.array([0.0, 0.0, 0.05, 0.3, 2.0, 0.1, 0.0, 0.02]), np.array([0.1, 0.6]), \
+        np.array([5.0, 2.2])
+    xn, jac = (np.asarray(v) for v in f(x0, u, w))
+    np.testing.assert_allclose(xn.ravel(), _model_run(model, x0, u, w, 2)[1], rtol=0,
+                               atol=1e-12)
+    h = 1e-6
+    for i in range(8):
+        dx = np.zeros(8)
+        dx[i] = h
+        fd = (_model_run(model, x0 + dx, u, w, 2)[1] - _model_run(model, x0 - dx, u, w, 2)[1])
+        np.testing.assert_allclose(jac[:, i], fd / (2 * h), rtol=1e-5, atol=1e-6)

@@ -13,6 +13,10 @@ is compared with the estimate stored for that step; the correction (Kalman gain 
 current covariance, Joseph form) is added to the current estimate and to the stored ones
 since that step. This is the usual first-order treatment of delayed measurements; it is exact
 when the prediction is. A prediction that is not finite restarts the filter from the readings.
+
+The prediction and its Jacobian are one compiled function per (model, control interval),
+built at the first filter on that model in a process and reused by every later one
+(:func:`prediction_function`).
 """
 
 from __future__ import annotations
@@ -25,7 +29,8 @@ import numpy as np
 
 from sailnav.sensing.channel import Reading
 
-__all__ = ["CHANNEL_STATES", "PROCESS_SD", "R_FLOOR", "ExtendedKalmanFilter", "substeps_for"]
+__all__ = ["CHANNEL_STATES", "PROCESS_SD", "R_FLOOR", "ExtendedKalmanFilter",
+           "prediction_function", "substeps_for"]
 
 PROCESS_SD = np.array([0.05, 0.05, 0.02, 0.01, 0.05, 0.05, 0.02, 0.01])
 """Process noise of ``[x, y, phi, psi, u, v, p, r]`` per sqrt(second) (m, rad, m/s, rad/s)."""
@@ -40,6 +45,38 @@ MAX_SUBSTEP = 0.05
 def substeps_for(dt: float) -> int:
     """RK4 sub-steps per control interval: steps of at most ``MAX_SUBSTEP``."""
     return max(1, math.ceil(dt / MAX_SUBSTEP - 1e-9))
+
+
+_PREDICTIONS: dict[tuple[int, float], tuple[object, ca.Function]] = {}
+
+
+def prediction_function(model: object, dt: float) -> ca.Function:
+    """``(x, u, w) -> (x_next, dx_next/dx)``: the filter's prediction over ``dt``.
+
+    :func:`substeps_for` RK4 sub-steps of ``model`` with the input and the wind held, and the
+    Jacobian of that map; compiled like the NMPC's functions
+    (:func:`sailnav.control.compile.compiled_function`; interpreted when no C compiler is
+    found). Cached per model object and interval, so that the runs of a process that share
+    a model build it once.
+    """
+    key = (id(model), float(dt))
+    hit = _PREDICTIONS.get(key)
+    if hit is not None and hit[0] is model:
+        return hit[1]
+    from sailnav.control.compile import compiled_function
+
+    x = ca.SX.sym("x", 8)
+    u = ca.SX.sym("u", int(model.nu))  # type: ignore[attr-defined]
+    w = ca.SX.sym("w", 2)
+    n = substeps_for(dt)
+    w3, d3 = ca.repmat(w, 1, 3), ca.SX.zeros(4, 3)
+    xn = x
+    for _ in range(n):
+        xn = model.rk4(xn, u, w3, d3, dt / n)  # type: ignore[attr-defined]
+    fn, _ = compiled_function(ca.Function(f"ekf_predict_{n}", [x, u, w],
+                                          [xn, ca.jacobian(xn, x)]))
+    _PREDICTIONS[key] = (model, fn)
+    return fn
 
 
 class ExtendedKalmanFilter:
@@ -60,15 +97,7 @@ class ExtendedKalmanFilter:
     def __init__(self, model: object, dt: float, variances: np.ndarray, delays: int):
         self.dt = dt
         self.nu = int(model.nu)  # type: ignore[attr-defined]
-        x = ca.SX.sym("x", 8)
-        u = ca.SX.sym("u", self.nu)
-        w = ca.SX.sym("w", 2)
-        n = substeps_for(dt)
-        w3, d3 = ca.repmat(w, 1, 3), ca.SX.zeros(4, 3)
-        xn = x
-        for _ in range(n):
-            xn = model.rk4(xn, u, w3, d3, dt / n)  # type: ignore[attr-defined]
-        self._step = ca.Function("ekf_predict", [x, u, w], [xn, ca.jacobian(xn, x)])
+        self._step = prediction_function(model, dt)
         self.R = np.maximum(np.asarray(variances, float), R_FLOOR)
         self.Q = np.diag(PROCESS_SD**2 * dt)
         self._track: deque[tuple[int, np.ndarray]] = deque(maxlen=delays + 2)

@@ -23,6 +23,7 @@ non-finite numbers are written as ``null`` (:func:`sailnav.io.jsonable`) and rea
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -507,53 +508,84 @@ class StudyResult:
     ensemble: Any
 
     # ------------------------------------------------------------- access
-    @property
-    def study(self) -> dict[str, Any]:
-        """The resolved study (spec, seeds, resolved scenario per cell)."""
+    # The tables and the report read each cell's runs thousands of times: the resolved
+    # study, each cell's run positions and each metric's column are read off the ensemble
+    # once and kept (the ensemble is not changed after gathering).
+    @functools.cached_property
+    def _study(self) -> dict[str, Any]:
         return json.loads(self.ensemble.attrs["study"])
 
     @property
+    def study(self) -> dict[str, Any]:
+        """The resolved study (spec, seeds, resolved scenario per cell); a fresh copy."""
+        return json.loads(self.ensemble.attrs["study"])
+
+    @functools.cached_property
     def scenarios(self) -> list[str]:
         """Scenario labels in study order."""
-        return list(dict.fromkeys(c["scenario"] for c in self.study["cells"]))
+        return list(dict.fromkeys(c["scenario"] for c in self._study["cells"]))
 
-    @property
+    @functools.cached_property
     def controllers(self) -> list[str]:
         """Controller labels in study order."""
-        return list(dict.fromkeys(c["controller"] for c in self.study["cells"]))
+        return list(dict.fromkeys(c["controller"] for c in self._study["cells"]))
 
     def _stats_spec(self) -> dict[str, Any]:
-        return self.study["study"]["statistics"]
+        return self._study["study"]["statistics"]
 
     def pairs(self) -> list[tuple[str, str]]:
         """The paired comparisons ``(a, b)`` of the study (differences ``a - b``)."""
         from sailnav.study.spec import StudySpec
 
-        return StudySpec.model_validate(self.study["study"]).pair_list()
+        return StudySpec.model_validate(self._study["study"]).pair_list()
+
+    @functools.cached_property
+    def _cells(self) -> dict[tuple[str, str], np.ndarray]:
+        """Positions of each cell's runs in the ensemble, sorted by seed index (stable)."""
+        ds = self.ensemble
+        order = np.argsort(ds.seed_index.values, kind="stable")
+        cells: dict[tuple[str, str], list[int]] = {}
+        for i, key in zip(order.tolist(), zip(ds.scenario.values[order].tolist(),
+                                               ds.controller.values[order].tolist(),
+                                               strict=True), strict=True):
+            cells.setdefault(key, []).append(i)
+        return {k: np.asarray(v, dtype=int) for k, v in cells.items()}
+
+    def _positions(self, scenario: str, controller: str) -> np.ndarray:
+        return self._cells.get((scenario, controller), np.zeros(0, dtype=int))
+
+    @functools.cached_property
+    def _columns(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def _column(self, name: str) -> np.ndarray:
+        col = self._columns.get(name)
+        if col is None:
+            col = self._columns[name] = np.asarray(self.ensemble[name].values)
+        return col
 
     def select(self, scenario: str, controller: str) -> Any:
         """The ensemble's runs of one cell, sorted by seed index."""
-        ds = self.ensemble
-        mask = (ds.scenario.values == scenario) & (ds.controller.values == controller)
-        sub = ds.isel(run=np.nonzero(mask)[0])
-        return sub.isel(run=np.argsort(sub.seed_index.values, kind="stable"))
+        return self.ensemble.isel(run=self._positions(scenario, controller))
 
     def metric(self, scenario: str, controller: str, name: str) -> np.ndarray:
         """One metric over a cell's runs (by seed index; NaN for failed runs)."""
-        sub = self.select(scenario, controller)
-        if name not in sub:
-            return np.full(sub.sizes["run"], np.nan)
-        vals = sub[name].values.astype(float).copy()
-        vals[np.isin(sub.status.values, PROBLEM_STATUSES)] = np.nan
+        idx = self._positions(scenario, controller)
+        if name not in self.ensemble:
+            return np.full(idx.size, np.nan)
+        vals = self._column(name)[idx].astype(float)
+        vals[np.isin(self._column("status")[idx], PROBLEM_STATUSES)] = np.nan
         return vals
 
     def paired_metric(self, scenario: str, a: str, b: str, name: str
                       ) -> tuple[np.ndarray, np.ndarray]:
         """A metric of controllers ``a`` and ``b`` in one cell, aligned on their common seeds."""
-        sa, sb = self.select(scenario, a), self.select(scenario, b)
-        common = np.intersect1d(sa.seed_index.values, sb.seed_index.values)
-        ia = np.searchsorted(sa.seed_index.values, common)
-        ib = np.searchsorted(sb.seed_index.values, common)
+        seeds = self._column("seed_index")
+        sa = seeds[self._positions(scenario, a)]
+        sb = seeds[self._positions(scenario, b)]
+        common = np.intersect1d(sa, sb)
+        ia = np.searchsorted(sa, common)
+        ib = np.searchsorted(sb, common)
         return self.metric(scenario, a, name)[ia], self.metric(scenario, b, name)[ib]
 
     def runs_table(self) -> Any:
@@ -571,6 +603,10 @@ class StudyResult:
     # ------------------------------------------------------------ statistics
     def summary_table(self) -> Any:
         """Per cell and metric: n, mean [CI], std, median [CI], p90, min, max (DataFrame)."""
+        return self._summary.copy()
+
+    @functools.cached_property
+    def _summary(self) -> Any:
         import pandas as pd
 
         from sailnav.study.stats import SUMMARY_METRICS, describe
@@ -604,6 +640,10 @@ class StudyResult:
 
     def paired_table(self) -> Any:
         """Paired differences ``a - b`` over the common seeds, per scenario and metric."""
+        return self._paired.copy()
+
+    @functools.cached_property
+    def _paired(self) -> Any:
         import pandas as pd
 
         from sailnav.study.stats import PAIRED_METRICS, paired_difference

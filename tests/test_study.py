@@ -265,3 +265,31 @@ def test_cli_reports_bad_file(tmp_path, capsys):
     p = _study(tmp_path, BASE + "oops = 1\n")
     assert study_main([str(p), "--out", str(tmp_path / "o")]) == 2
     assert "oops" in capsys.readouterr().err
+
+
+def test_figures_drawn_from_a_scenarios_runs_are_the_studys_figures(tiny_result, tmp_path):
+    """Each scenario's figures drawn by a worker from its own runs equal the serial ones."""
+    from matplotlib.image import imread
+
+    from sailnav.study.study import draw_figures
+
+    _, _, res = tiny_result
+    serial = res.plot(tmp_path / "serial")
+    pooled = draw_figures(res, tmp_path / "pooled", SerialPool())
+    assert sorted(p.name for p in pooled) == sorted(p.name for p in serial.values())
+    for p in pooled:
+        np.testing.assert_array_equal(imread(p), imread(tmp_path / "serial" / p.name))
+        assert p.with_suffix(".svg").stat().st_size > 0
+
+
+def test_a_scenario_whose_figure_worker_fails_is_drawn_by_the_driver(tiny_result, tmp_path):
+    from sailnav.study.study import draw_figures
+
+    class Failing:
+        def map_unordered(self, fn, tasks, timeout=None, deadline=None):  # noqa: ANN001, ANN202
+            for t in tasks:
+                yield t, None, RuntimeError("worker lost")
+
+    _, _, res = tiny_result
+    pooled = draw_figures(res, tmp_path, Failing())
+    assert sorted(p.name for p in pooled) == ["tiny_boxes.png", "tiny_ecdf.png", "tiny_fan.png"]

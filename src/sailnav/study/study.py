@@ -390,6 +390,24 @@ def run_study(study: Study, out: str | Path, *, executor: Any = None,
                 if bar is not None:
                     bar.update(1)
                     bar.set_postfix(failed=n_failed)
+        if bar is not None:
+            bar.close()
+            bar = None
+        result = gather(study, [done[t.run_id] for t in tasks], out)
+        if write:
+            draw = study.spec.output.figures if figures is None else figures
+            try:
+                result.write(out)  # the report's two heat maps are always embedded
+                if draw:
+                    if executor is None and workers != 0 and len(result.scenarios) > 1:
+                        executor, own = _make_executor(workers, scheduler, context,
+                                                       connect_timeout), True
+                    draw_figures(result, out / "figures", executor)
+            except OSError as exc:
+                raise StudyOutputError(
+                    f"cannot write the study outputs to {out}: {exc.strerror or exc}; the "
+                    f"{len(tasks)} run records in {out / 'runs'} are kept: rerun the same "
+                    "command to gather them") from None
     except TimeLimitReached:
         n_done = sum(t.run_id in done for t in tasks)
         raise StudyTimeLimit(f"the study's time limit of {time_limit:g} s was reached with "
@@ -400,19 +418,54 @@ def run_study(study: Study, out: str | Path, *, executor: Any = None,
             bar.close()
         if own and executor is not None:
             executor.close()
-    result = gather(study, [done[t.run_id] for t in tasks], out)
-    if write:
-        draw = study.spec.output.figures if figures is None else figures
-        try:
-            result.write(out)  # the report's two heat maps are always embedded
-            if draw:
-                result.plot(out / "figures")
-        except OSError as exc:
-            raise StudyOutputError(
-                f"cannot write the study outputs to {out}: {exc.strerror or exc}; the "
-                f"{len(tasks)} run records in {out / 'runs'} are kept: rerun the same "
-                "command to gather them") from None
     return result
+
+
+FIGURE_TIMEOUT = 600.0
+"""Seconds one scenario's figures may take in a worker."""
+
+
+def _scenario_figures(task: tuple[Any, str]) -> dict[str, bytes]:
+    """Worker side of :func:`draw_figures`: one scenario's figure files."""
+    from sailnav.viz.study_plots import scenario_figure_files
+
+    ensemble, scenario = task
+    return scenario_figure_files(StudyResult(ensemble), scenario)
+
+
+def draw_figures(result: StudyResult, folder: str | Path, executor: Any = None) -> list[Path]:
+    """Draw every scenario's figures into ``folder`` (PNG and SVG), in parallel if possible.
+
+    With an ``executor`` each scenario is drawn by a worker from its own runs (the
+    ensemble's selection of that scenario) and sent back as file contents, which this
+    process writes atomically, so the workers need not share the folder (a Dask cluster).
+    A scenario whose worker fails is drawn here. Without one: :meth:`StudyResult.plot`.
+
+    Returns
+    -------
+    list of Path
+        The PNG files.
+    """
+    folder = Path(folder)
+    if executor is None:
+        return list(result.plot(folder).values())
+    from sailnav.viz.study_plots import scenario_figure_files
+
+    folder.mkdir(parents=True, exist_ok=True)
+    ds, scen = result.ensemble, result.ensemble.scenario.values
+    tasks = [(ds.isel(run=np.nonzero(scen == s)[0]), s) for s in result.scenarios]
+    written: list[Path] = []
+    for (_, s), files, err in executor.map_unordered(_scenario_figures, tasks,
+                                                     timeout=FIGURE_TIMEOUT):
+        if err is not None:
+            files = scenario_figure_files(result, s)
+        for name, data in files.items():
+            path = folder / name
+            with atomic_path(path) as tmp:
+                Path(tmp).write_bytes(data)
+            if path.suffix == ".png":
+                written.append(path)
+    return written
 
 
 # --------------------------------------------------------------------------- results

@@ -14,7 +14,19 @@ if TYPE_CHECKING:
 
     from sailnav.sim.result import SimResult
 
-__all__ = ["plot_simulation", "save_figure"]
+__all__ = ["figure_bytes", "plot_simulation", "save_figure"]
+
+_SAVE = {"png": {"dpi": 130, "bbox_inches": "tight"}, "svg": {"bbox_inches": "tight"}}
+"""How every figure file is written, by format."""
+
+
+def figure_bytes(fig: Figure, fmt: str) -> bytes:
+    """``fig`` as the bytes of a ``"png"`` or ``"svg"`` file, as :func:`save_figure` writes it."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format=fmt, **_SAVE[fmt])
+    return buf.getvalue()
 
 
 def save_figure(fig: Figure, path: str | Path, vector: bool = True) -> None:
@@ -22,11 +34,9 @@ def save_figure(fig: Figure, path: str | Path, vector: bool = True) -> None:
     from sailnav.io import atomic_path
 
     path = Path(path)
-    with atomic_path(path.with_suffix(".png")) as tmp:
-        fig.savefig(tmp, format="png", dpi=130, bbox_inches="tight")
-    if vector:
-        with atomic_path(path.with_suffix(".svg")) as tmp:
-            fig.savefig(tmp, format="svg", bbox_inches="tight")
+    for fmt in ("png", "svg") if vector else ("png",):
+        with atomic_path(path.with_suffix(f".{fmt}")) as tmp:
+            fig.savefig(tmp, format=fmt, **_SAVE[fmt])
 
 
 def plot_simulation(res: SimResult, path: str | Path | None = None) -> Figure:

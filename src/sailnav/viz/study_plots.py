@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from sailnav.viz._mpl import pyplot
-from sailnav.viz.sim_plots import save_figure
+from sailnav.viz.sim_plots import figure_bytes, save_figure
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -23,8 +23,8 @@ if TYPE_CHECKING:
 
     from sailnav.study.study import StudyResult
 
-__all__ = ["ecdf_axes", "plot_arrival_heatmap", "plot_boxes", "plot_cell_heatmap", "plot_ecdf",
-           "plot_fan", "plot_study"]
+__all__ = ["SCENARIO_FIGURES", "ecdf_axes", "plot_arrival_heatmap", "plot_boxes",
+           "plot_cell_heatmap", "plot_ecdf", "plot_fan", "plot_study", "scenario_figure_files"]
 
 
 def _colors(n: int) -> list:
@@ -160,6 +160,10 @@ def plot_fan(res: StudyResult, scenario: str, path: str | Path | None = None,
     return fig
 
 
+SCENARIO_FIGURES = {"ecdf": plot_ecdf, "boxes": plot_boxes, "fan": plot_fan}
+"""The figures drawn per scenario of a study, by the file name's suffix."""
+
+
 def plot_study(res: StudyResult, folder: str | Path | None = None
                ) -> dict[str, Figure | Path]:
     """Every study figure: ``<scenario>_{ecdf,boxes,fan}``.
@@ -172,7 +176,7 @@ def plot_study(res: StudyResult, folder: str | Path | None = None
     plt = pyplot()
     out: dict[str, Figure | Path] = {}
     for s in res.scenarios:
-        for kind, draw in (("ecdf", plot_ecdf), ("boxes", plot_boxes), ("fan", plot_fan)):
+        for kind, draw in SCENARIO_FIGURES.items():
             fig = draw(res, s)
             name = f"{s}_{kind}"
             if folder is None:
@@ -183,6 +187,25 @@ def plot_study(res: StudyResult, folder: str | Path | None = None
             plt.close(fig)
             out[name] = path.with_suffix(".png")
     return out
+
+
+def scenario_figure_files(res: StudyResult, scenario: str) -> dict[str, bytes]:
+    """The files of one scenario's figures, ``{"<scenario>_<kind>.png": bytes, ...}``.
+
+    The same figures and files as :func:`plot_study` writes (PNG and SVG), drawn and closed
+    one at a time; for drawing a study's scenarios in worker processes, which need not see
+    the study's folder.
+    """
+    plt = pyplot()
+    files: dict[str, bytes] = {}
+    for kind, draw in SCENARIO_FIGURES.items():
+        fig = draw(res, scenario)
+        try:
+            for fmt in ("png", "svg"):
+                files[f"{scenario}_{kind}.{fmt}"] = figure_bytes(fig, fmt)
+        finally:
+            plt.close(fig)
+    return files
 
 
 def plot_cell_heatmap(cells: Any, controllers: list[str], column: str, label: str,

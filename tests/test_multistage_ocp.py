@@ -22,9 +22,9 @@ TOL_U = 1e-5  # first inputs equal to solver tolerance (rad, sheet fraction)
 
 
 @lru_cache(maxsize=4)
-def settings(aware: bool = False):
+def settings(aware: bool = False, solver: str = "sqpmethod"):
     return parse_nmpc_settings({"constraints": {} if aware else None, "max_iter": 100,
-                                "max_iter_cold": 200})
+                                "max_iter_cold": 200, "solver": solver})
 
 
 def margin_fn(aware: bool):
@@ -166,11 +166,15 @@ def test_robust_horizon_two_shares_two_inputs():
 
 
 def test_worst_branch_epigraph():
-    """The epigraph variable is the largest branch cost, and the first input is shared."""
+    """The epigraph variable is the largest branch cost, and the first input is shared.
+
+    The minimax problem is solved to tolerance with ipopt: this is a test of the
+    formulation. The SQP's full solve of it is fragile near the optimum (docs/multistage.md).
+    """
     st = settings()
     leg, z0, ref = problem_data(st)
     tree = wind_branches(direction_branches(0.0, math.radians(10.0), st.dt * st.horizon, 3))
-    ms, winds, w = multistage(st, None, z0, ref, tree, risk="worst")
+    ms, winds, w = multistage(settings(solver="ipopt"), None, z0, ref, tree, risk="worst")
     costs = ms.branch_costs(w, ms.parameters(z0, ref, winds))
     assert w[ms.epigraph] == pytest.approx(costs.max(), rel=1e-5)
     # the minimax equalises the branches it can: the worst cost is below the mean tree's

@@ -16,12 +16,14 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 
 __all__ = ["cache_dir", "compiled_function", "compiled_library", "compiled_nlpsol",
-           "find_compiler", "sweep_stale_build_folders"]
+           "compiled_per_model", "find_compiler", "sweep_stale_build_folders"]
 
 
 def cache_dir() -> Path:
@@ -119,6 +121,34 @@ def compiled_function(fn: ca.Function, flags: tuple[str, ...] = ("-O2",)
         return ca.external(fn.name(), str(lib)), mode
     except RuntimeError as exc:
         return fn, f"interpreted: loading the compiled library failed ({exc})"
+
+
+_PER_MODEL: dict[tuple[Any, ...], tuple[object, ca.Function, str]] = {}
+
+
+def compiled_per_model(model: object, key: tuple[Any, ...], build: Callable[[], ca.Function],
+                       compiled: bool = True) -> tuple[ca.Function, str]:
+    """``build()`` as compiled code, built once per model object and ``key`` in a process.
+
+    For the functions of a model that every run of a process uses (the env's plant
+    interval, the EKF's prediction): the first call builds and compiles
+    (:func:`compiled_function`), later calls with the same model object and key return the
+    same function. ``compiled=False`` keeps ``build()`` interpreted.
+
+    Returns
+    -------
+    function, mode
+        As :func:`compiled_function` (``"interpreted: not compiled"`` without compiling).
+    """
+    full = (id(model), *key, compiled)
+    hit = _PER_MODEL.get(full)
+    if hit is not None and hit[0] is model:
+        return hit[1], hit[2]
+    fn, mode = build(), "interpreted: not compiled"
+    if compiled:
+        fn, mode = compiled_function(fn)
+    _PER_MODEL[full] = (model, fn, mode)
+    return fn, mode
 
 
 def compiled_library(name: str, plugin: str, nlp: dict, opts: dict,

@@ -26,9 +26,6 @@ from sailnav.sim.simulate import Limits, Status
 
 __all__ = ["StepPlant", "first_violation", "interval_function", "within_limits"]
 
-_FUNCTIONS: dict[tuple[int, int, bool], tuple[YachtModel, ca.Function, str]] = {}
-
-
 def interval_function(model: YachtModel, n_sub: int, compiled: bool = True
                       ) -> tuple[ca.Function, str]:
     """``F(p) -> xs``: ``n_sub`` RK4 sub-steps of ``model`` with the input held.
@@ -43,24 +40,18 @@ def interval_function(model: YachtModel, n_sub: int, compiled: bool = True
         The function and how it runs (``"compiled"``, ``"compiled (cached)"`` or
         ``"interpreted: <why>"``).
     """
-    key = (id(model), n_sub, compiled)
-    hit = _FUNCTIONS.get(key)
-    if hit is not None and hit[0] is model:
-        return hit[1], hit[2]
-    nx, nu, ns = model.nx, model.nu, 3 * n_sub
-    p = ca.SX.sym("p", nx + nu + 6 * ns + 1)
-    x, u = p[:nx], p[nx:nx + nu]
-    w = ca.reshape(p[nx + nu:nx + nu + 2 * ns], 2, ns)
-    d = ca.reshape(p[nx + nu + 2 * ns:nx + nu + 6 * ns], 4, ns)
-    acc = model.rk4.mapaccum("yacht_interval", n_sub).expand()
-    fn = ca.Function(f"sailnav_env_interval_{n_sub}", [p], [acc(x, u, w, d, p[-1])])
-    mode = "interpreted: not compiled"
-    if compiled:
-        from sailnav.control.compile import compiled_function
+    from sailnav.control.compile import compiled_per_model
 
-        fn, mode = compiled_function(fn)
-    _FUNCTIONS[key] = (model, fn, mode)
-    return fn, mode
+    def build() -> ca.Function:
+        nx, nu, ns = model.nx, model.nu, 3 * n_sub
+        p = ca.SX.sym("p", nx + nu + 6 * ns + 1)
+        x, u = p[:nx], p[nx:nx + nu]
+        w = ca.reshape(p[nx + nu:nx + nu + 2 * ns], 2, ns)
+        d = ca.reshape(p[nx + nu + 2 * ns:nx + nu + 6 * ns], 4, ns)
+        acc = model.rk4.mapaccum("yacht_interval", n_sub).expand()
+        return ca.Function(f"sailnav_env_interval_{n_sub}", [p], [acc(x, u, w, d, p[-1])])
+
+    return compiled_per_model(model, ("env_interval", n_sub), build, compiled)
 
 
 def within_limits(limits: Limits, xs: np.ndarray) -> np.ndarray:

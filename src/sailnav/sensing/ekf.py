@@ -47,9 +47,6 @@ def substeps_for(dt: float) -> int:
     return max(1, math.ceil(dt / MAX_SUBSTEP - 1e-9))
 
 
-_PREDICTIONS: dict[tuple[int, float], tuple[object, ca.Function]] = {}
-
-
 def prediction_function(model: object, dt: float) -> ca.Function:
     """``(x, u, w) -> (x_next, dx_next/dx)``: the filter's prediction over ``dt``.
 
@@ -59,24 +56,20 @@ def prediction_function(model: object, dt: float) -> ca.Function:
     found). Cached per model object and interval, so that the runs of a process that share
     a model build it once.
     """
-    key = (id(model), float(dt))
-    hit = _PREDICTIONS.get(key)
-    if hit is not None and hit[0] is model:
-        return hit[1]
-    from sailnav.control.compile import compiled_function
+    from sailnav.control.compile import compiled_per_model
 
-    x = ca.SX.sym("x", 8)
-    u = ca.SX.sym("u", int(model.nu))  # type: ignore[attr-defined]
-    w = ca.SX.sym("w", 2)
-    n = substeps_for(dt)
-    w3, d3 = ca.repmat(w, 1, 3), ca.SX.zeros(4, 3)
-    xn = x
-    for _ in range(n):
-        xn = model.rk4(xn, u, w3, d3, dt / n)  # type: ignore[attr-defined]
-    fn, _ = compiled_function(ca.Function(f"ekf_predict_{n}", [x, u, w],
-                                          [xn, ca.jacobian(xn, x)]))
-    _PREDICTIONS[key] = (model, fn)
-    return fn
+    def build() -> ca.Function:
+        x = ca.SX.sym("x", 8)
+        u = ca.SX.sym("u", int(model.nu))  # type: ignore[attr-defined]
+        w = ca.SX.sym("w", 2)
+        n = substeps_for(dt)
+        w3, d3 = ca.repmat(w, 1, 3), ca.SX.zeros(4, 3)
+        xn = x
+        for _ in range(n):
+            xn = model.rk4(xn, u, w3, d3, dt / n)  # type: ignore[attr-defined]
+        return ca.Function(f"ekf_predict_{n}", [x, u, w], [xn, ca.jacobian(xn, x)])
+
+    return compiled_per_model(model, ("ekf_predict", float(dt)), build)[0]
 
 
 class ExtendedKalmanFilter:

@@ -439,32 +439,25 @@ def draw_figures(result: StudyResult, folder: str | Path, executor: Any = None) 
     With an ``executor`` each scenario is drawn by a worker from its own runs (the
     ensemble's selection of that scenario) and sent back as file contents, which this
     process writes atomically, so the workers need not share the folder (a Dask cluster).
-    A scenario whose worker fails is drawn here. Without one: :meth:`StudyResult.plot`.
+    A scenario whose worker fails is drawn here. Without one, every scenario is drawn here.
 
     Returns
     -------
     list of Path
         The PNG files.
     """
-    folder = Path(folder)
-    if executor is None:
-        return list(result.plot(folder).values())
-    from sailnav.viz.study_plots import scenario_figure_files
+    from sailnav.viz.study_plots import scenario_figure_files, write_figure_files
 
-    folder.mkdir(parents=True, exist_ok=True)
+    if executor is None:
+        return [p for s in result.scenarios
+                for p in write_figure_files(folder, scenario_figure_files(result, s))]
     ds, scen = result.ensemble, result.ensemble.scenario.values
     tasks = [(ds.isel(run=np.nonzero(scen == s)[0]), s) for s in result.scenarios]
     written: list[Path] = []
     for (_, s), files, err in executor.map_unordered(_scenario_figures, tasks,
                                                      timeout=FIGURE_TIMEOUT):
-        if err is not None:
-            files = scenario_figure_files(result, s)
-        for name, data in files.items():
-            path = folder / name
-            with atomic_path(path) as tmp:
-                Path(tmp).write_bytes(data)
-            if path.suffix == ".png":
-                written.append(path)
+        written += write_figure_files(folder, scenario_figure_files(result, s)
+                                      if err is not None else files)
     return written
 
 

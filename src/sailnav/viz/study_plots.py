@@ -24,7 +24,8 @@ if TYPE_CHECKING:
     from sailnav.study.study import StudyResult
 
 __all__ = ["SCENARIO_FIGURES", "ecdf_axes", "plot_arrival_heatmap", "plot_boxes",
-           "plot_cell_heatmap", "plot_ecdf", "plot_fan", "plot_study", "scenario_figure_files"]
+           "plot_cell_heatmap", "plot_ecdf", "plot_fan", "plot_study", "scenario_figure_files",
+           "write_figure_files"]
 
 
 def _colors(n: int) -> list:
@@ -169,24 +170,35 @@ def plot_study(res: StudyResult, folder: str | Path | None = None
     """Every study figure: ``<scenario>_{ecdf,boxes,fan}``.
 
     Without ``folder`` the figures are returned (open). With ``folder`` each one is saved
-    there (PNG and SVG) and closed as soon as it is drawn, and the PNG paths are returned:
-    a matrix study draws 3 figures per cell, and holding them all open took the driver
-    to 1.1 GB.
+    there (PNG and SVG, :func:`scenario_figure_files`) and closed as soon as it is drawn,
+    and the PNG paths are returned: a matrix study draws 3 figures per cell, and holding
+    them all open took the driver to 1.1 GB.
     """
-    plt = pyplot()
     out: dict[str, Figure | Path] = {}
     for s in res.scenarios:
+        if folder is not None:
+            out.update({p.stem: p for p in write_figure_files(folder,
+                                                              scenario_figure_files(res, s))})
+            continue
         for kind, draw in SCENARIO_FIGURES.items():
-            fig = draw(res, s)
-            name = f"{s}_{kind}"
-            if folder is None:
-                out[name] = fig
-                continue
-            path = Path(folder) / name
-            save_figure(fig, path)
-            plt.close(fig)
-            out[name] = path.with_suffix(".png")
+            out[f"{s}_{kind}"] = draw(res, s)
     return out
+
+
+def write_figure_files(folder: str | Path, files: dict[str, bytes]) -> list[Path]:
+    """Write figure files (name -> contents) into ``folder`` atomically; the PNG paths."""
+    from sailnav.io import atomic_path
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, data in files.items():
+        path = folder / name
+        with atomic_path(path) as tmp:
+            Path(tmp).write_bytes(data)
+        if path.suffix == ".png":
+            written.append(path)
+    return written
 
 
 def scenario_figure_files(res: StudyResult, scenario: str) -> dict[str, bytes]:

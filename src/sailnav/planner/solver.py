@@ -166,6 +166,7 @@ def solve(problem: PlannerProblem, polar: Polar | None = None, *,
 
 def compile_kernels() -> None:
     """Compile (or load from the on-disk cache) every planner kernel on a tiny problem."""
+    from sailnav.planner.deadline import solve_deadline
     from sailnav.planner.montecarlo import monte_carlo
     from sailnav.planner.reference import compile_reference_kernels
 
@@ -176,3 +177,4 @@ def compile_kernels() -> None:
     plan.value_at(0.2, 0.0, 1)
     plan.policy_at(0.2, 0.0, 1)
     compile_reference_kernels(plan)
+    solve_deadline(PlannerProblem.reference(g=1, volatility=0.1).with_changes(r_max=0.3), 1.0)

@@ -15,9 +15,11 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 
+from sailnav.control.base import ReferenceWindow
 from sailnav.errors import ConfigError
 from sailnav.loop.environment import Environment, reference_wind
 from sailnav.loop.measurement import WindMeter
@@ -71,6 +73,11 @@ class Legs:
     previous waypoint, on the tack the boat is on. Each leg's nominal path (the plan rolled
     out open-loop in the wind ``planner.reference_wind`` names) is kept, up to the start of
     the next leg: together they are the path RMSE is measured against.
+
+    With ``planner.at_end = "replan"`` (or ``"go_around"``) a rolled-out reference that
+    runs out before the leg is arrived (its last time inside the controller's horizon) is
+    planned again from the boat, as a leg is (:meth:`reference`); that path joins the
+    nominal path from then on.
     """
 
     def __init__(self, sc: Scenario, env: Environment, horizon: int):
@@ -80,6 +87,9 @@ class Legs:
         self.arrival_times = [float("nan")] * len(self.goals)
         self._nominal: list[object] = []
         self._starts: list[float] = []
+        self.replans: list[dict[str, Any]] = []
+        self._last_replan = -np.inf
+        self._last_distance = np.inf
         start = np.array([sc.start.x, sc.start.y])
         self.provider = self._plan(start, np.deg2rad(sc.start.heading_deg), 0.0, env.w0)
 
@@ -110,6 +120,38 @@ class Legs:
             return OnlineReference(online)
         return RolloutReference(nominal, sc.planner.timing, dtc)
 
+    def reference(self, t: float, position: np.ndarray, heading: float,
+                  wind: np.ndarray) -> ReferenceWindow:
+        """The reference to track from ``t``, from the (estimated) position and heading.
+
+        Re-plans first (``planner.at_end`` ``"replan"`` or ``"go_around"``) when the current
+        leg's reference ends within the controller's horizon, the leg is not arrived, the
+        last replan is at least ``planner.replan_interval`` seconds old and the boat is
+        within ``planner.replan_within`` of the goal; with ``"go_around"`` only once the boat
+        no longer closes on the goal (its distance grew since the last step: it missed the
+        disc). ``wind`` (the measured speed and direction) is the new plan's wind at ``t``.
+        """
+        ref = self.provider.at(t, position, heading, wind)
+        p = self.sc.planner
+        if p.at_end == "hold" or np.isfinite(self.arrival_times[self.index]):
+            return ref
+        distance = float(np.hypot(*(np.asarray(position)[:2] - self.goal)))
+        closing = distance < self._last_distance
+        self._last_distance = distance
+        lead = self.horizon * self.sc.sim.dt_control
+        if ref.t[-1] > t + lead or t - self._last_replan < p.replan_interval - 1e-9:
+            return ref
+        if p.replan_within is not None and distance > p.replan_within:
+            return ref
+        if p.at_end == "go_around" and closing:
+            return ref
+        self._last_replan = t
+        self.provider = self._plan(np.asarray(position, dtype=float).copy(), float(heading),
+                                   t, (float(wind[0]), float(wind[1])))
+        self.replans.append({"t": float(t), "kind": "replan",
+                             "detail": f"leg {self.index}: reference ran out"})
+        return self.provider.at(t, position, heading, wind)
+
     def arrive(self, t: float, x: np.ndarray,
                wind_at: Callable[[float], np.ndarray]) -> str | None:
         """Record an arrival at ``t`` if ``x`` is inside the current goal; the action taken.
@@ -126,6 +168,7 @@ class Legs:
         if g.on_arrival == "next":
             wind = wind_at(t)
             self.index += 1
+            self._last_distance = np.inf
             self.provider = self._plan(x[:2].copy(), float(x[3]), t,
                                        (float(wind[0]), float(wind[1])))
         return g.on_arrival
@@ -191,7 +234,7 @@ def run(scenario: Scenario, seed: int | None = None, *,
         obs = sensors.observe(t, x, u, w_true)
         x_est = obs.x_est
         w_meas = meter.measure(obs.wind_est)
-        ref = legs.provider.at(t, x_est[:2], x_est[3], w_meas)
+        ref = legs.reference(t, x_est[:2], x_est[3], w_meas)
         forecast = None
         if controller.wants_forecast:
             f = env.wind.forecast(t, t + dtc * np.arange(n_h))
@@ -216,6 +259,7 @@ def run(scenario: Scenario, seed: int | None = None, *,
             break
     wall = time.perf_counter() - wall0
     records = rec.records()
+    records["decisions"] = records["decisions"] + legs.replans
     return RunResult.from_records(
         scenario=sc, seed=seed, records=records, x_final=x, t_final=t, status=status.value,
         message=message, nominal=legs.nominal(), model=model, wall_time=wall,

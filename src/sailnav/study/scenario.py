@@ -142,6 +142,19 @@ class PlannerSpec(Strict):
     perfectly grazes the disc, and an error of its position estimate or of its tracking
     turns about half of its arrivals into near misses. A smaller disc makes the reference
     lead into the goal.
+
+    ``at_end`` (``mode = "rollout"``): what the controller tracks when the rolled-out
+    reference runs out before the boat has arrived (its end is inside the controller's
+    horizon: the boat has fallen behind the plan's schedule, or passed the goal disc).
+    ``"hold"`` (the paper's cases): its last point, at its last speed; ``"replan"``: the
+    plan rolled out again from the boat's estimated position, on the tack it is on, in the
+    measured wind (the wind ``reference_wind`` names thereafter), at most once every
+    ``replan_interval`` seconds, and only while the boat is within ``replan_within`` metres
+    of the goal (default ``None``: anywhere; a radius keeps a boat that left the plan on
+    purpose, a controller's own beat, on its way); ``"go_around"``: as ``"replan"``, but
+    only once the boat no longer closes on the goal (its estimated distance grew over the
+    last control step): a missed approach, while an approach that is still closing keeps
+    its reference. A replan is reported as a ``replan`` event.
     """
 
     mode: Literal["rollout", "online"] = "rollout"
@@ -163,6 +176,9 @@ class PlannerSpec(Strict):
     objective: Literal["expected_time", "deadline"] = "expected_time"
     deadline: Annotated[float, Field(gt=0, le=86400.0, allow_inf_nan=False)] | None = None
     aim_radius: Annotated[float, Field(gt=0, le=1000.0, allow_inf_nan=False)] | None = None
+    at_end: Literal["hold", "replan", "go_around"] = "hold"
+    replan_interval: Annotated[float, Field(gt=0, le=3600.0, allow_inf_nan=False)] = 2.0
+    replan_within: Annotated[float, Field(gt=0, le=3 * DOMAIN, allow_inf_nan=False)] | None = None
 
     @model_validator(mode="after")
     def _deadline_given(self) -> PlannerSpec:
@@ -175,7 +191,8 @@ class PlannerSpec(Strict):
     def _rollout_only(self) -> PlannerSpec:
         if self.mode == "online":
             bad = [f"{k} = {getattr(self, k)!r}" for k, default in
-                   (("timing", "time"), ("reference_wind", "realised"))
+                   (("timing", "time"), ("reference_wind", "realised"),
+                    ("at_end", "hold"))
                    if getattr(self, k) != default]
             if bad:
                 raise ValueError(f"{', '.join(bad)} applies to mode = 'rollout' only (an online "

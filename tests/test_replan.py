@@ -28,20 +28,24 @@ def _scenario(duration=40.0, **planner):
 
 
 @pytest.fixture(scope="module")
+def held():
+    """The case with the reference held, 60 s (the LoS boat passes the goal 55 s in)."""
+    return run(_scenario(60.0), 3)
+
+
+@pytest.fixture(scope="module")
 def replanned():
     sc = _scenario(at_end="replan", replan_interval=2.0)
     return sc, run(sc, 3)
 
 
-def test_hold_never_replans():
-    res = run(_scenario(), 3)
-    assert res.metrics["n_replans"] == 0
-    assert not any(e["kind"] == "replan" for e in res.events)
+def test_hold_never_replans(held):
+    assert held.metrics["n_replans"] == 0
+    assert not any(e["kind"] == "replan" for e in held.events)
 
 
-def test_first_replan_is_where_the_horizon_passes_the_reference_end(replanned):
+def test_first_replan_is_where_the_horizon_passes_the_reference_end(replanned, held):
     sc, res = replanned
-    held = run(_scenario(), 3)
     times = [e["t"] for e in res.events if e["kind"] == "replan"]
     assert res.metrics["n_replans"] == len(times) >= 1
     ref_t = held.data.time.values
@@ -83,8 +87,7 @@ def test_bad_at_end_is_named(planner, key):
         _scenario(**planner)
 
 
-def test_go_around_replans_only_a_boat_that_recedes_and_leaves_closing_runs_alone():
-    held = run(_scenario(60.0), 3)
+def test_go_around_replans_only_a_boat_that_recedes_and_leaves_closing_runs_alone(held):
     res = run(_scenario(60.0, at_end="go_around"), 3)
     times = [e["t"] for e in res.events if e["kind"] == "replan"]
     assert times, "the LoS boat passes the goal about 3.5 m off, 55 s in"

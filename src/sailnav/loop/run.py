@@ -100,8 +100,15 @@ class Legs:
         return np.array([g.x, g.y])
 
     def _plan(self, position: np.ndarray, heading: float, t0: float,
-              w0: tuple[float, float]) -> ReferenceProvider:
+              wind: Any) -> ReferenceProvider:
+        """The current leg's reference from the boat at ``t0``.
+
+        ``position``: its first two entries are used (copied); ``heading`` gives the tack;
+        ``wind``: the ``(speed, direction)`` at ``t0``.
+        """
         sc, dtc = self.sc, self.sc.sim.dt_control
+        position = np.array(position[:2], dtype=float)
+        w0 = (float(wind[0]), float(wind[1]))
         plan = cache.leg_plan(sc, self.index)
         tack = int(tack_from_heading(heading, w0[1]))
         nominal = nominal_reference(plan, position, self.goal,
@@ -146,8 +153,7 @@ class Legs:
         if p.at_end == "go_around" and closing:
             return ref
         self._last_replan = t
-        self.provider = self._plan(np.asarray(position, dtype=float).copy(), float(heading),
-                                   t, (float(wind[0]), float(wind[1])))
+        self.provider = self._plan(position, float(heading), t, wind)
         self.replans.append({"t": float(t), "kind": "replan",
                              "detail": f"leg {self.index}: reference ran out"})
         return self.provider.at(t, position, heading, wind)
@@ -166,11 +172,9 @@ class Legs:
             return None
         self.arrival_times[self.index] = t
         if g.on_arrival == "next":
-            wind = wind_at(t)
             self.index += 1
             self._last_distance = np.inf
-            self.provider = self._plan(x[:2].copy(), float(x[3]), t,
-                                       (float(wind[0]), float(wind[1])))
+            self.provider = self._plan(x, float(x[3]), t, wind_at(t))
         return g.on_arrival
 
     def nominal(self) -> SimpleNamespace:

@@ -25,8 +25,13 @@ where the step of ``YachtAsyncVectorEnv(2)`` with the caller stepping boat 0 goe
 
 ``--async-only`` prints the single env and the ``YachtAsyncVectorEnv`` lines only.
 
+``--host-scaling`` prints what two processes can give on this machine at all: the single
+env stepped in one process, then two single envs stepped at the same time in two
+independent processes (no hand-off, nothing shared), their summed rate against the one.
+No vector of two envs over two processes can exceed that ratio.
+
 Usage: ``python benchmarks/bench_env.py [--explore] [--quick] [--no-expert] [--profile]
-[--async-only]``
+[--async-only] [--host-scaling]``
 """
 
 from __future__ import annotations
@@ -372,6 +377,45 @@ def profile(sc):
               flush=True)
 
 
+def _scaling_child(scenario, n, barrier, out):
+    """A worker of :func:`host_scaling`: one env's rate, started with the others."""
+    env = gym.make("sailnav/Yacht-v0", scenario=scenario, **LEAN)
+    actions = np.random.default_rng(0).uniform(-1, 1, (n, 2)).astype(np.float32)
+    env.reset(seed=1)
+    for a in actions[:200]:  # warm up (the first reset compiles or loads the plant)
+        env.step(a)
+    barrier.wait()
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    out.put(n / (time.perf_counter() - t0))
+    env.close()
+
+
+def host_scaling(scenario, n=20000, rounds=3):
+    """Summed steps/s of 1 and of 2 independent single-env processes, per round."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    rows = []
+    for _ in range(rounds):
+        rates = {}
+        for procs in (1, 2):
+            barrier, out = ctx.Barrier(procs), ctx.Queue()
+            ps = [ctx.Process(target=_scaling_child, args=(scenario, n, barrier, out),
+                              daemon=True) for _ in range(procs)]
+            for p in ps:
+                p.start()
+            got = [out.get(timeout=600) for _ in ps]
+            for p in ps:
+                p.join(timeout=60)
+            rates[procs] = sum(got)
+        rows.append((rates[1], rates[2]))
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--explore", action="store_true",
@@ -382,7 +426,19 @@ def main():
                     help="only the single env and the YachtAsyncVectorEnv variants")
     ap.add_argument("--profile", action="store_true",
                     help="only the breakdown of AsyncVectorEnv(2)'s step")
+    ap.add_argument("--host-scaling", action="store_true",
+                    help="only the rate of two independent env processes against one")
     args = ap.parse_args()
+    if args.host_scaling:
+        print(f"== host scaling ({SCENARIOS[0]}, lean info), {load_text()}")
+        rows = host_scaling(SCENARIOS[0], n=5000 if args.quick else 20000)
+        for one, two in rows:
+            print(f"  1 process {one:8.0f} steps/s   2 processes {two:8.0f} steps/s   "
+                  f"ratio {two / one:.2f} x")
+        med = float(np.median([two / one for one, two in rows]))
+        print(f"  median ratio {med:.2f} x: the ceiling of any vector of 2 envs over 2 "
+              "processes here (target 1.6 x)")
+        return
     if args.profile:
         profile(SCENARIOS[0])
         return

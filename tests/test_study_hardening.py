@@ -619,3 +619,17 @@ def test_fuzzed_study_files_load_or_raise_config_error(blob, cut):
                 assert str(p) in str(exc)
     finally:
         p.unlink(missing_ok=True)
+
+
+def test_cli_prints_the_cpu_throughput_of_the_runs_it_executed(tmp_path, capsys):
+    out = tmp_path / "o"
+    args = [str(_file(tmp_path)), "--workers", "0", "--out", str(out), "--no-progress"]
+    assert study_main(args) == 0
+    text = capsys.readouterr().out
+    recs = [_strict_json(f.read_text()) for f in sorted((out / "runs").glob("*.json"))]
+    cpu = sum(r["cpu"] for r in recs)
+    line = next(ln for ln in text.splitlines() if "runs per CPU-second" in ln)
+    assert f"{len(recs)} runs in {cpu:.1f} CPU s = {len(recs) / cpu:.3f} runs per" in line
+    # The same call again reuses every record: nothing is executed, nothing is claimed.
+    assert study_main(args) == 0
+    assert "runs per CPU-second" not in capsys.readouterr().out

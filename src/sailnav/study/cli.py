@@ -217,6 +217,12 @@ def _main(args: argparse.Namespace) -> int:
         print(f"throughput: {ran} runs executed / ({wall:.1f} s x {cores} worker(s)) = "
               f"{ran / max(wall * cores, 1e-9):.3f} runs per core-second (wall, including "
               "start-up and gathering; records reused from an earlier call not counted)")
+    ex = res.executed or {}
+    if ex.get("runs") and ex.get("cpu", 0.0) > 0.0:
+        print(f"  the runs' own CPU time: {ex['runs']} runs in {ex['cpu']:.1f} CPU s = "
+              f"{ex['runs'] / ex['cpu']:.3f} runs per CPU-second (each run's process time "
+              f"as its worker measured it; their wall times sum to {ex['elapsed']:.1f} s: "
+              "other jobs on the cores inflate the wall-time figure much more than this one)")
     if len(counts) <= MAX_CONSOLE_ROWS:
         for _, r in counts.iterrows():
             print(f"  {r.scenario} [{r.controller}]: {r.runs} runs, {r.success} reached the "

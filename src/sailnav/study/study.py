@@ -356,6 +356,7 @@ def run_study(study: Study, out: str | Path, *, executor: Any = None,
     todo = [t for t in tasks if t.run_id not in done]
     failures = {"capsized", "nonfinite", "left_domain", *PROBLEM_STATUSES}
     n_failed = sum(r.get("status") in failures for r in done.values())
+    executed = {"runs": 0, "elapsed": 0.0, "cpu": 0.0}
     bar = None
     if progress:
         from tqdm import tqdm
@@ -378,6 +379,10 @@ def run_study(study: Study, out: str | Path, *, executor: Any = None,
                     rec.update(elapsed=float("nan"), worker="")
                 else:
                     rec, ds = res["record"], res.get("dataset")
+                    if math.isfinite(rec.get("cpu", math.nan)):
+                        executed["runs"] += 1
+                        executed["elapsed"] += float(rec["elapsed"])
+                        executed["cpu"] += float(rec["cpu"])
                 try:
                     _write_record(out, rec, ds)
                 except OSError as exc:
@@ -394,6 +399,7 @@ def run_study(study: Study, out: str | Path, *, executor: Any = None,
             bar.close()
             bar = None
         result = gather(study, [done[t.run_id] for t in tasks], out)
+        result.executed = executed
         if write:
             draw = study.spec.output.figures if figures is None else figures
             try:
@@ -552,6 +558,10 @@ class StudyResult:
     """
 
     ensemble: Any
+    executed: dict[str, float] | None = None
+    """The runs this call executed (records found on disk are not counted): ``runs``, their
+    summed wall time ``elapsed`` and CPU time ``cpu`` (s), each as its worker measured it.
+    ``None`` for a result gathered from records alone."""
 
     # ------------------------------------------------------------- access
     # The tables and the report read each cell's runs thousands of times: the resolved

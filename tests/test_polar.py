@@ -74,3 +74,34 @@ def test_model_polar_states_are_steady(model_polar):
     course = np.arctan2(xdot[1, 0], xdot[0, 0])
     assert np.rad2deg(course) == pytest.approx(90.0, abs=1e-6)
     assert st["speed"] == pytest.approx(model_polar.speed_at(90.0, 4.0), rel=1e-6)
+
+
+@pytest.mark.parametrize("tws", [2.5, 3.0, 5.0])
+def test_model_polar_has_no_hole_where_its_neighbours_sail(tws):
+    """A steady state exists on both sides of every reaching angle: the polar has no isolated
+    0 there (a warm start that fails is solved again from the cold guess). At 2.5 m/s the
+    warm-started continuation alone failed at 60 deg, at 3.0 m/s at 65 and 90 deg."""
+    pol = compute_polar(MODEL, tws)
+    spd = pol.speed[:, 0]
+    inner = spd[1:-1]
+    assert not np.any((inner == 0.0) & (spd[:-2] > 0.0) & (spd[2:] > 0.0))
+    # the points themselves are steady states, found again from a cold start
+    from sailnav.model.vpp import steady_state
+
+    for ang in (60.0, 65.0, 90.0):
+        st = steady_state(MODEL, tws, ang)
+        if st["success"]:
+            assert pol.speed_at(ang, tws) >= st["speed"] - 1e-6
+
+
+def test_model_polar_is_never_slower_than_a_cold_solve_at_light_air():
+    """The polar keeps the faster of the continuation's and a cold start's steady state: at
+    2 m/s the continuation settles on a slow branch (0.17-0.33 m/s at 55-75 deg) that a cold
+    start beats wherever it converges."""
+    from sailnav.model.vpp import steady_state
+
+    pol = compute_polar(MODEL, 2.0)
+    for ang in (55.0, 70.0, 75.0, 85.0):
+        st = steady_state(MODEL, 2.0, ang)
+        assert st["success"]
+        assert pol.speed_at(ang, 2.0) == pytest.approx(st["speed"], abs=1e-6)

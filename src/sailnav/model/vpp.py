@@ -5,7 +5,11 @@ direction and the course over ground), find the steady state (all accelerations 
 yaw rate, no roll rate) with the course at that angle which maximises the speed over
 ground, over the sheet ``delta_s_bar`` and with the rudder trimmed for zero yaw moment. The
 steady heel and leeway come with it. Each angle is one small NLP solved by IPOPT on the
-model's own CasADi definition, warm-started from the neighbouring angle.
+model's own CasADi definition, warm-started from the neighbouring angle and solved again
+from the cold guess: the continuation from a neighbour can fail, or settle on a slower
+steady state (in light air the model has more than one), and the faster success is kept
+(the cold one only when it is faster by more than ``COLD_GAIN``). The continuation itself
+goes on from its own solutions, so the polar is never slower than the continuation's.
 
 The wind is taken from the North (``alpha_tw = pi``) and the boat on the tack with the
 wind on its port side (course = +TWA); the other tack differs only through the asymmetric
@@ -24,6 +28,10 @@ __all__ = ["LEEWAY_KINDS", "SteadyState", "compute_polar", "steady_sailing_state
            "trim"]
 
 _DEFAULT_TWA = np.arange(0.0, 181.0, 5.0)
+COLD_GAIN = 1e-6
+"""Speed (m/s) by which a cold-started steady state must beat the warm-started one to be
+kept instead: the two converge to the same optimum to about 1e-9 where there is one, and
+that polar stays the warm one's to the last bit."""
 
 
 class SteadyState(dict):
@@ -118,13 +126,20 @@ def compute_polar(model: YachtModel | None = None, tws: float | np.ndarray = 4.0
             if guess is not None:
                 guess = guess.copy()
                 guess[4] += np.deg2rad(twa[i]) - prev
-            st = steady_state(model, float(w), float(twa[i]), guess, solver)
+            warm = steady_state(model, float(w), float(twa[i]), guess, solver)
+            st = warm
+            if guess is not None:
+                cold = steady_state(model, float(w), float(twa[i]), None, solver)
+                if cold["success"] and (not warm["success"]
+                                        or cold["speed"] > warm["speed"] + COLD_GAIN):
+                    st = cold
             prev = np.deg2rad(twa[i])
             if st["success"] and st["speed"] >= min_speed:
                 speed[i, j] = st["speed"]
                 heel[i, j] = np.rad2deg(st["phi"])
                 leeway[i, j] = np.rad2deg(st["leeway"])
-                guess = st["z"]
+            if warm["success"] and warm["speed"] >= min_speed:
+                guess = warm["z"]  # the continuation goes on from its own solution
     return Polar(twa, tws_arr, speed, heel_deg=heel, leeway_deg=leeway,
                  source=f"{model.boat.name} model polar")
 

@@ -54,18 +54,26 @@ BOATS = (2, 8, 32)
 LEAN = {"expert_info": False}
 
 
-def single_rate(scenario, n=6000, **kw):
-    """Steps/s of one env (random actions, resets included) and the plant's step (us)."""
-    env = gym.make("sailnav/Yacht-v0", scenario=scenario, **kw)
-    rng = np.random.default_rng(0)
-    actions = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
-    env.reset(seed=1)
+def _actions(shape):
+    """The benchmark's random actions in [-1, 1] (the same for every figure)."""
+    return np.random.default_rng(0).uniform(-1, 1, shape).astype(np.float32)
+
+
+def _stepping_rate(env, actions):
+    """Steps/s of ``env`` under ``actions``, resetting at every episode's end."""
     t0 = time.perf_counter()
     for a in actions:
         _, _, term, trunc, _ = env.step(a)
         if term or trunc:
             env.reset()
-    rate = n / (time.perf_counter() - t0)
+    return len(actions) / (time.perf_counter() - t0)
+
+
+def single_rate(scenario, n=6000, **kw):
+    """Steps/s of one env (random actions, resets included) and the plant's step (us)."""
+    env = gym.make("sailnav/Yacht-v0", scenario=scenario, **kw)
+    env.reset(seed=1)
+    rate = _stepping_rate(env, _actions((n, 2)))
     plant = env.unwrapped._plant
     x, u = env.unwrapped.state, np.array([0.0, 0.5])
     t0 = time.perf_counter()
@@ -82,7 +90,7 @@ def vector_rate(vec, n_boat_steps=6000, warmup=20):
         vec.reset(seed=1)
         n = max(n_boat_steps // vec.num_envs, 100)
         shape = (n + warmup, *vec.action_space.shape)
-        actions = np.random.default_rng(0).uniform(-1, 1, shape).astype(np.float32)
+        actions = _actions(shape)
         for a in actions[:warmup]:
             vec.step(a)
         t0 = time.perf_counter()
@@ -308,7 +316,7 @@ def inline_breakdown(sc, spin, n=3000):
     vec._local.step, vec._collect = timed("batch", batch_step), timed("wait", collect)
     try:
         vec.reset(seed=1)
-        actions = np.random.default_rng(0).uniform(-1, 1, (n + 50, 2, 2)).astype(np.float32)
+        actions = _actions((n + 50, 2, 2))
         for a in actions[:50]:
             vec.step(a)
         spent.update(batch=0.0, wait=0.0)
@@ -380,17 +388,11 @@ def profile(sc):
 def _scaling_child(scenario, n, barrier, out):
     """A worker of :func:`host_scaling`: one env's rate, started with the others."""
     env = gym.make("sailnav/Yacht-v0", scenario=scenario, **LEAN)
-    actions = np.random.default_rng(0).uniform(-1, 1, (n, 2)).astype(np.float32)
+    actions = _actions((n, 2))
     env.reset(seed=1)
-    for a in actions[:200]:  # warm up (the first reset compiles or loads the plant)
-        env.step(a)
+    _stepping_rate(env, actions[:200])  # warm up (the first reset compiles or loads the plant)
     barrier.wait()
-    t0 = time.perf_counter()
-    for a in actions:
-        _, _, term, trunc, _ = env.step(a)
-        if term or trunc:
-            env.reset()
-    out.put(n / (time.perf_counter() - t0))
+    out.put(_stepping_rate(env, actions))
     env.close()
 
 

@@ -59,21 +59,28 @@ def _actions(shape):
     return np.random.default_rng(0).uniform(-1, 1, shape).astype(np.float32)
 
 
-def _stepping_rate(env, actions):
-    """Steps/s of ``env`` under ``actions``, resetting at every episode's end."""
-    t0 = time.perf_counter()
-    for a in actions:
+WARMUP = 200
+"""Steps taken before every timed stretch, single env and vector env alike (untimed): a
+fresh worker process first touches its copy-on-write pages and warms its caches."""
+
+
+def _stepping_rate(env, actions, warmup=0):
+    """Steps/s of ``env`` under ``actions[warmup:]``, resetting at every episode's end."""
+    t0 = 0.0
+    for i, a in enumerate(actions):
+        if i == warmup:
+            t0 = time.perf_counter()
         _, _, term, trunc, _ = env.step(a)
         if term or trunc:
             env.reset()
-    return len(actions) / (time.perf_counter() - t0)
+    return (len(actions) - warmup) / (time.perf_counter() - t0)
 
 
 def single_rate(scenario, n=6000, **kw):
     """Steps/s of one env (random actions, resets included) and the plant's step (us)."""
     env = gym.make("sailnav/Yacht-v0", scenario=scenario, **kw)
     env.reset(seed=1)
-    rate = _stepping_rate(env, _actions((n, 2)))
+    rate = _stepping_rate(env, _actions((n + WARMUP, 2)), WARMUP)
     plant = env.unwrapped._plant
     x, u = env.unwrapped.state, np.array([0.0, 0.5])
     t0 = time.perf_counter()
@@ -84,7 +91,7 @@ def single_rate(scenario, n=6000, **kw):
     return rate, plant_us, plant.mode
 
 
-def vector_rate(vec, n_boat_steps=6000, warmup=20):
+def vector_rate(vec, n_boat_steps=6000, warmup=WARMUP):
     """Boat-steps/s of a vector env under random actions (its autoreset included)."""
     try:
         vec.reset(seed=1)
@@ -423,6 +430,10 @@ def main():
     ap.add_argument("--explore", action="store_true",
                     help="every AsyncVectorEnv option, not only the best")
     ap.add_argument("--quick", action="store_true", help="fewer steps per figure")
+    ap.add_argument("--rounds", type=int, default=None,
+                    help="rounds per vector figure (default 3, 1 with --quick)")
+    ap.add_argument("--steps", type=int, default=None,
+                    help="timed boat-steps per rate (default 4000, 2000 with --quick)")
     ap.add_argument("--no-expert", action="store_true", help="skip the NMPC expert's step")
     ap.add_argument("--async-only", action="store_true",
                     help="only the single env and the YachtAsyncVectorEnv variants")
@@ -445,6 +456,8 @@ def main():
         profile(SCENARIOS[0])
         return
     n, rounds = (2000, 1) if args.quick else (4000, 3)
+    n = args.steps if args.steps is not None else n
+    rounds = args.rounds if args.rounds is not None else rounds
     for sc in SCENARIOS:
         scenario_report(sc, args.explore, n, rounds, args.async_only)
     if not args.no_expert:

@@ -318,3 +318,28 @@ def test_the_shared_info_holds_the_lean_info_and_refuses_any_other(short):
                {**info, "status": np.array(["running", "sinking", "running"], dtype=object)},
                {k: v for k, v in info.items() if k != "_t"}]
     assert not any(shared.put(r, 2, 5) for r in refused)
+
+
+def test_a_vector_env_with_an_info_sink_writes_the_lean_info_it_would_have_returned(short):
+    """The sink path (no dict) stores exactly the dict path's info, status and masks too."""
+    from functools import partial
+
+    from sailnav.env.shared_info import SharedInfo
+
+    plain, sunk = YachtVectorEnv(3, short), YachtVectorEnv(3, short)
+    shared = SharedInfo(4, mp.get_context())
+    sunk._info_sink = partial(shared.write, 1)
+    plain.reset(seed=4)
+    sunk.reset(seed=4)
+    actions = np.random.default_rng(3).uniform(-1, 1, (400, 3, 2)).astype(np.float32)
+    statuses = set()
+    for a in actions:
+        *out_plain, info = plain.step(a)
+        *out_sunk, got = sunk.step(a)
+        for x, y in zip(out_plain, out_sunk, strict=True):
+            np.testing.assert_array_equal(x, y)
+        if got is None:  # written to the sink
+            got = shared.get(1, 4)
+        _same(got, info)
+        statuses |= set(info["status"].tolist())
+    assert len(statuses) >= 2  # episodes ended within the run (autoresets included)

@@ -102,6 +102,21 @@ class SharedInfo:
         self._masks[:, lo:hi] = [info[key] for key in _MASKS]
         return True
 
+    def write(self, lo: int, t: np.ndarray, seed: np.ndarray, leg: np.ndarray,
+              distance: np.ndarray, status: np.ndarray) -> None:
+        """Store the lean info of the boats ``lo .. lo + len(t) - 1`` from its arrays.
+
+        The arrays are those of a :class:`~sailnav.env.vector.YachtVectorEnv` (its
+        ``_info_sink``): no dict is built and nothing is checked but the statuses, whose
+        names must be in :data:`STATUS_NAMES` (every status a run can end with is).
+        """
+        hi = lo + len(t)
+        v = self._values
+        v["t"][lo:hi], v["seed"][lo:hi], v["leg"][lo:hi] = t, seed, leg
+        v["distance"][lo:hi] = distance
+        self._codes[lo:hi] = [_CODE[s] for s in status.tolist()]
+        self._masks[:, lo:hi] = True
+
     def get(self, lo: int = 0, hi: int | None = None) -> dict[str, Any]:
         """The info of the boats ``lo .. hi - 1`` (default: all), as new arrays."""
         hi = self.n if hi is None else hi

@@ -23,6 +23,7 @@ episode (no two boats share a model then). See ``docs/env.md``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -174,6 +175,8 @@ class YachtVectorEnv(VectorEnv):
         self._boats = np.arange(n)
         self._no_rows = np.zeros(0, dtype=np.int64)
         self._info_masks = np.ones((5, n), dtype=bool)  # the lean info's five keys
+        # (t, seed, leg, distance, status) -> None: where a lean info goes instead of a dict
+        self._info_sink: Callable[..., None] | None = None
 
     # ------------------------------------------------------------------ episodes
     def reset(self, *, seed: int | list[int | None] | None = None,
@@ -256,12 +259,17 @@ class YachtVectorEnv(VectorEnv):
             rows = self._boats
         if rows.size:
             self._advance(rows, self._inputs(actions, rows), rewards, terminated, truncated)
-        obs, infos = self._observe(rows)
+        # with a sink (YachtAsyncVectorEnv's shared memory) a lean info is written there,
+        # not built as a dict; only a step that resets or reports final infos builds one
+        sink = self._info_sink if self._fast_obs and not reset_rows.size else None
+        obs, infos = self._observe(rows, info=sink is None)
         for i in reset_rows:
             obs[i], info = self._reset_boat(int(i), None, None)
             infos = self._add_info(infos, info, int(i))
         ended = terminated | truncated
         if self.autoreset_mode is AutoresetMode.SAME_STEP and ended.any():
+            if infos is None:
+                sink, infos = None, self._lean_info()
             final = np.flatnonzero(ended)
             infos["final_obs"] = np.full(n, None, dtype=object)
             infos["_final_obs"] = ended.copy()
@@ -276,6 +284,8 @@ class YachtVectorEnv(VectorEnv):
         elif self.autoreset_mode is AutoresetMode.NEXT_STEP:
             self._autoreset = ended
         self._obs = obs
+        if sink is not None:
+            sink(self._k * self.dt, self._seed, self._leg, self._dist, self._status)
         return obs.copy(), rewards, terminated, truncated, infos
 
     def _inputs(self, actions: Any, rows: np.ndarray) -> np.ndarray:
@@ -373,8 +383,12 @@ class YachtVectorEnv(VectorEnv):
         return x[rows], [(where[i], *rest) for i, *rest in stops if i in where]
 
     # ------------------------------------------------------------------ observation
-    def _observe(self, rows: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
-        """Observations and infos of every boat; the rows stepped are observed anew."""
+    def _observe(self, rows: np.ndarray, info: bool = True
+                 ) -> tuple[np.ndarray, dict[str, Any] | None]:
+        """Observations and infos of every boat; the rows stepped are observed anew.
+
+        ``info=False`` (perfect sensing only) skips the lean info and returns ``None``.
+        """
         n = self.num_envs
         if self._fast_obs:
             if rows.size == n:
@@ -382,13 +396,7 @@ class YachtVectorEnv(VectorEnv):
             else:
                 obs = self._obs.copy()
                 obs[rows] = self._fast_observation(rows)
-            infos = {"t": self._k * self.dt, "seed": self._seed.copy(),
-                     "leg": self._leg.copy(), "distance": self._dist.copy(),
-                     "status": self._status.copy()}
-            masks = self._info_masks.copy()  # one allocation, a row per key
-            for j, key in enumerate(list(infos)):
-                infos["_" + key] = masks[j]
-            return obs, infos
+            return obs, self._lean_info() if info else None
         obs = self._obs.copy()
         infos: dict[str, Any] = {}
         for i in rows:
@@ -396,6 +404,15 @@ class YachtVectorEnv(VectorEnv):
             obs[i], info = self.envs[i]._observe()
             infos = self._add_info(infos, info, int(i))
         return obs, infos
+
+    def _lean_info(self) -> dict[str, Any]:
+        """The lean info of every boat (``docs/env.md``), each key with its mask."""
+        infos = {"t": self._k * self.dt, "seed": self._seed.copy(), "leg": self._leg.copy(),
+                 "distance": self._dist.copy(), "status": self._status.copy()}
+        masks = self._info_masks.copy()  # one allocation, a row per key
+        for j, key in enumerate(list(infos)):
+            infos["_" + key] = masks[j]
+        return infos
 
     def _fast_observation(self, rows: np.ndarray | slice) -> np.ndarray:
         """The observation of perfect sensing, vectorised (``YachtEnv._observe``'s vector)."""

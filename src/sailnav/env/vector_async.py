@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import traceback
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -87,6 +88,8 @@ def _worker(link: SharedLink | PipeLink, lo: int, hi: int, n: int, scenario: Any
         env = YachtVectorEnv(hi - lo, scenario, **settings)
         v = _views(buffers, lo, hi)
         shared = None if info_buffers is None else SharedInfo(n, buffers=info_buffers)
+        if shared is not None:
+            env._info_sink = partial(shared.write, lo)
     except Exception:  # noqa: BLE001  (reported to the parent, which raises)
         link.reply(_ERROR, traceback.format_exc())
         return
@@ -99,7 +102,7 @@ def _worker(link: SharedLink | PipeLink, lo: int, hi: int, n: int, scenario: Any
         try:
             if command == _STEP:
                 info = _store(v, env.step(v["actions"]))
-                if shared is not None and shared.put(info, lo, hi):
+                if info is None or (shared is not None and shared.put(info, lo, hi)):
                     link.reply(_OK)
                 else:
                     link.reply(_OK_INFO, info)
@@ -262,6 +265,8 @@ class YachtAsyncVectorEnv(VectorEnv):
             lo, hi = slices[0]
             self._local = YachtVectorEnv(hi - lo, sc, **settings)
             self._local_views = _views(buffers, lo, hi)
+            if self._info is not None:
+                self._local._info_sink = partial(self._info.write, lo)
         self._remote = slices[1:] if inline else slices
         self._slices = slices
         self.closed = False
@@ -362,7 +367,7 @@ class YachtAsyncVectorEnv(VectorEnv):
                    ) -> dict[str, Any]:
         """The step's info: from shared memory when every batch's is there, else merged."""
         shared = self._info
-        if local_info is not None:
+        if local_info is not None:  # None: written to the shared info already
             hi = self._sizes[0]
             if shared is not None and shared.put(local_info, 0, hi):
                 local_info = None

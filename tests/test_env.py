@@ -388,8 +388,8 @@ def test_lean_info_keeps_the_episode_and_the_expert_says_why_it_cannot_act(tacki
 
 def test_multistage_expert_acts_with_the_scenario_tree(tacking):
     """The scenario-tree NMPC as the expert: a valid action, the tree's first inputs equal."""
-    sc = tacking.with_changes(duration=1.0, controller={"kind": "multistage",
-                                                       "nmpc": {"jit": False}})
+    sc = tacking.with_changes(duration=1.0, controller={
+        "kind": "multistage", "nmpc": {"jit": False}, "multistage": {"statistics": "scenario"}})
     env = gym.make("sailnav/Yacht-v0", scenario=sc)
     expert = NMPCExpert.from_env(env)
     assert expert.controller.__class__.__name__ == "MultistageNMPC"
@@ -420,7 +420,8 @@ def test_multistage_expert_reproduces_the_closed_loop_run():
     from sailnav.loop import run
 
     sc = load_scenario(scenario_path("tacking_stochastic")).with_changes(
-        duration=2.0, controller={"kind": "multistage", "nmpc": {"jit": False}})
+        duration=2.0, controller={"kind": "multistage", "nmpc": {"jit": False},
+                                  "multistage": {"statistics": "scenario"}})
     res = run(sc, 1)
     env = gym.make("sailnav/Yacht-v0", scenario=sc)
     expert = NMPCExpert.from_env(env)

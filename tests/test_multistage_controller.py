@@ -46,11 +46,27 @@ def test_one_certain_branch_is_todays_nmpc(settings):
     """sigma = 0, M = 1: the tree is the NMPC's problem; same inputs over a closed loop."""
     leg = beam_leg(offset=2.0)
     ref = closed_loop(NMPC(model(), settings), leg, 3.0)
-    tree = MultistageNMPC(model(), settings, {"branches": 1})
+    tree = MultistageNMPC(model(), settings, {"branches": 1, "statistics": "scenario"})
     tree.use_wind_statistics(0.0, 0.0)
     got = closed_loop(tree, leg, 3.0)
     assert not any(i.fallback for i in got["info"])
     assert np.abs(_inputs(got) - _inputs(ref)).max() <= TOL_U
+
+
+def test_the_default_tree_trusts_no_statistic_it_has_not_measured():
+    """Defaults (online statistics, zero prior): until the estimator's window is full the
+    three branches are the held measured wind, whatever the scenario's statistics say, so
+    the tree steers as today's NMPC does, to the tolerance of three copies of one problem
+    solved by the capped SQP (measured 2.6e-4 rad; with the scenario's statistics as the
+    prior the sheet differs by 0.017 rad)."""
+    leg = beam_leg(offset=2.0)
+    ref = closed_loop(NMPC(model(), SETTINGS), leg, 3.0)
+    tree = MultistageNMPC(model(), SETTINGS, {"branches": 3})
+    assert (tree.multistage.statistics, tree.multistage.prior) == ("online", "zero")
+    tree.use_wind_statistics(-0.1, SIGMA10)  # the planner's (a backing, 10 deg/sqrt(s))
+    got = closed_loop(tree, leg, 3.0)
+    assert {i.extra["wind_statistics"].source for i in got["info"]} == {"prior (zero)"}
+    assert np.abs(_inputs(got) - _inputs(ref)).max() <= 1e-3
 
 
 def test_one_certain_branch_with_drift_is_the_forecast_nmpc():
@@ -63,7 +79,7 @@ def test_one_certain_branch_with_drift_is_the_forecast_nmpc():
     # the capped SQP's QPs (interior point, eps_abs 1e-7) on the larger problem stop at
     # iterates that differ in the fifth digit (measured 1.4e-5).
     for m, tol in ((1, TOL_U), (3, 1e-4)):
-        tree = MultistageNMPC(model(), SETTINGS, {"branches": m})
+        tree = MultistageNMPC(model(), SETTINGS, {"branches": m, "statistics": "scenario"})
         tree.use_wind_statistics(a, 0.0)
         got = closed_loop(tree, leg, 3.0)
         assert np.abs(_inputs(got) - _inputs(ref)).max() <= tol, m
@@ -72,7 +88,8 @@ def test_one_certain_branch_with_drift_is_the_forecast_nmpc():
 @pytest.mark.parametrize("rh", [1, 2])
 def test_first_inputs_equal_across_branches_in_every_applied_solution(rh):
     leg = beam_leg(offset=2.0)
-    tree = MultistageNMPC(model(), SETTINGS, {"branches": 3, "robust_horizon": rh})
+    tree = MultistageNMPC(model(), SETTINGS, {"branches": 3, "robust_horizon": rh,
+                                              "statistics": "scenario"})
     tree.use_wind_statistics(0.0, SIGMA10)
     rec = closed_loop(tree, leg, 3.0)
     applied = [i for i in rec["info"] if not i.fallback]
@@ -95,7 +112,8 @@ def test_first_inputs_equal_across_branches_in_every_applied_solution(rh):
 
 def test_worst_branch_tree_runs_and_is_non_anticipative():
     leg = beam_leg(offset=2.0)
-    tree = MultistageNMPC(model(), SETTINGS, {"branches": 3, "risk": "worst"})
+    tree = MultistageNMPC(model(), SETTINGS, {"branches": 3, "risk": "worst",
+                                              "statistics": "scenario"})
     tree.use_wind_statistics(0.0, SIGMA10)
     rec = closed_loop(tree, leg, 2.0)
     # One step of the ten falls back: its warm solve aborts in the eigen-clip convexification
@@ -120,7 +138,7 @@ def test_online_statistics_warm_up_then_estimate():
     a_true = 0.02
     tree = MultistageNMPC(model(), SETTINGS, {"branches": 3, "statistics": "online",
                                               "window": 1.0, "speed_std": 0.3,
-                                              "speed_branches": 1})
+                                              "speed_branches": 1, "prior": "scenario"})
     tree.use_wind_statistics(-0.1, 0.05, 0.0)
     tree.reset()
     tree.set_previous_input(leg.u0)
@@ -156,7 +174,8 @@ def test_online_statistics_warm_up_then_estimate():
 
 def test_speed_branches_make_a_product_tree():
     leg = beam_leg(offset=2.0)
-    tree = MultistageNMPC(model(), SETTINGS, {"branches": 3, "speed_branches": 3})
+    tree = MultistageNMPC(model(), SETTINGS, {"branches": 3, "speed_branches": 3,
+                                              "statistics": "scenario"})
     tree.use_wind_statistics(0.0, SIGMA10, 0.5)
     u, info = tree.step(leg.x0, 0.0, leg.reference, leg.wind)
     assert tree.m == 9 and not info.fallback
@@ -259,7 +278,7 @@ def test_shipped_multistage_study_is_the_robustness_matrix_stochastic_cells():
 
     st = load_study(study_path("multistage"))
     rob = load_study(study_path("robustness"))
-    assert st.controller_names == ["aware", "multistage"]
+    assert st.controller_names == ["aware", "multistage", "multistage_scenario"]
     assert st.scenario_names == ["sigma10", "light_gusty", "unexpected"]
     assert st.seeds == rob.seeds[: len(st.seeds)]  # the matrix's seeds: paired with it
     mine = {(c.scenario_name, c.controller): c.scenario for c in st.cells}
@@ -270,6 +289,9 @@ def test_shipped_multistage_study_is_the_robustness_matrix_stochastic_cells():
         assert got.resolved() | {"name": ""} == want.resolved() | {"name": ""}, cell
         ms = mine[(cell, "multistage")].controller
         assert ms.kind == "multistage" and ms.nmpc_settings().aware
+        assert ms.multistage.statistics == "online"
+        assert mine[(cell, "multistage_scenario")].controller.multistage.statistics == \
+            "scenario"
 
 
 def test_run_command_takes_the_multistage_controller():
@@ -299,7 +321,8 @@ def test_the_same_run_twice_in_a_process_is_bit_identical():
     from sailnav.study.scenario import load_scenario
 
     sc = load_scenario(scenario_path("tacking_stochastic")).with_changes(
-        duration=1.0, controller={"kind": "multistage", "nmpc": {"jit": False}})
+        duration=1.0, controller={"kind": "multistage", "nmpc": {"jit": False},
+                                  "multistage": {"statistics": "scenario"}})
     a, b = run(sc, 3).data, run(sc, 3).data
     assert a["delta_r"].size == 6
     for k in a.data_vars:

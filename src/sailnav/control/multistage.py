@@ -11,9 +11,10 @@ retry, the acceptance test (every hard row of every branch, the non-anticipativi
 included) and the fallback to the plan of the last applied solution.
 
 The branch winds are parameters, so one build serves every drift and volatility: the
-statistics come from the scenario (:meth:`MultistageNMPC.use_wind_statistics`, set per run)
-or from a :class:`~sailnav.wind.estimator.RollingWindEstimator` fed the measured wind every
-step (``statistics = "online"``; during the warm-up the ``prior``).
+statistics come from a :class:`~sailnav.wind.estimator.RollingWindEstimator` fed the
+measured wind every step (``statistics = "online"``, the default; during the warm-up the
+``prior``, by default none: the held wind in every branch) or from the scenario
+(:meth:`MultistageNMPC.use_wind_statistics`, set per run).
 
 The warm start shifts every branch's primal and duals by one stage (the tree shift: branch
 ``b`` of the new tree starts from branch ``b`` of the previous solution, one stage on; its

@@ -41,19 +41,18 @@ class MultistageSettings(Strict):
         horizon), ``"robust"`` (``robust_horizon dt``, the textbook tree) or seconds.
     statistics
         Where drift ``a``, volatility ``sigma`` and the speed spread come from:
-        ``"scenario"`` (what the planner is given: the planner's ``drift``/``volatility``,
-        by default the scenario wind's) or ``"online"`` (a
-        :class:`~sailnav.wind.estimator.RollingWindEstimator` fed the measured wind every
-        step).
+        ``"online"`` (default: a :class:`~sailnav.wind.estimator.RollingWindEstimator` fed
+        the measured wind every step) or ``"scenario"`` (what the planner is given: the
+        planner's ``drift``/``volatility``, by default the scenario wind's).
     window
         ``"online"``: the estimator's window, s.
     warmup
         ``"online"``: seconds of measurements before the estimates replace ``prior``;
         ``None``: a full window.
     prior
-        ``"online"``: the statistics used during the warm-up: ``"scenario"`` (as with
-        ``statistics = "scenario"``) or ``"zero"`` (no drift, no volatility, no speed
-        spread: the deterministic controller's held wind in every branch).
+        ``"online"``: the statistics used during the warm-up: ``"zero"`` (default: no
+        drift, no volatility, no speed spread; the deterministic controller's held wind in
+        every branch) or ``"scenario"`` (as with ``statistics = "scenario"``).
     speed_branches
         Speed branches per direction branch (1: none; the tree then has
         ``branches x speed_branches`` branches, at most :data:`MAX_TREE_BRANCHES`).
@@ -73,10 +72,10 @@ class MultistageSettings(Strict):
     risk: Literal["mean", "worst"] = "mean"
     tau: Literal["horizon", "robust"] | Annotated[float, Field(gt=0.0, le=600.0,
                                                                allow_inf_nan=False)] = "horizon"
-    statistics: Literal["scenario", "online"] = "scenario"
+    statistics: Literal["scenario", "online"] = "online"
     window: Annotated[float, Field(gt=0.0, le=3600.0, allow_inf_nan=False)] = 30.0
     warmup: Annotated[float, Field(ge=0.0, le=3600.0, allow_inf_nan=False)] | None = None
-    prior: Literal["scenario", "zero"] = "scenario"
+    prior: Literal["scenario", "zero"] = "zero"
     speed_branches: Annotated[int, Field(strict=True, ge=1, le=MAX_BRANCHES)] = 1
     speed_std: Literal["gusts"] | Annotated[float, Field(ge=0.0, le=20.0,
                                                          allow_inf_nan=False)] = "gusts"

@@ -463,7 +463,8 @@ def main(argv: list[str] | None = None) -> None:
     margin_fn = ctrls["sailnav eq-20 (sqpmethod)"].margin_fn
     d_specs = [("do-mpc baseline", None, None), ("do-mpc eq-20", margin_fn, None)]
     if not args.no_multistage:
-        tree = {"branches": 3, "robust_horizon": 1, "tau": tau}
+        # the branches of do-mpc's tree: given statistics, not the online estimate
+        tree = {"branches": 3, "robust_horizon": 1, "tau": tau, "statistics": "scenario"}
         for label, st in (("sailnav multi-stage baseline", base),
                           ("sailnav multi-stage eq-20", aware)):
             ctrls[label], builds[label] = build(

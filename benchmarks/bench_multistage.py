@@ -10,7 +10,8 @@ Each run is ``sailnav.loop.run`` of
 
 For each controller (the deterministic aware NMPC for reference, then the multi-stage aware
 NMPC with M = 1, 3, 5 direction branches; defaults otherwise: robust horizon 1, mean cost,
-``tau`` = the horizon, the scenario's statistics) every step's records are pooled:
+``tau`` = the horizon, the statistics estimated online with no prior: the held wind in
+every branch for the first 30 s) every step's records are pooled:
 - ``ctrl``: the controller's ``step`` as the loop records it (``solve_time``);
 - ``nlp``: the solver calls alone (``info.extra["solver_time"]``);
 - ``ok %``: steps solved without fallback.

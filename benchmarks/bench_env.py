@@ -397,7 +397,7 @@ def _scaling_child(scenario, n, barrier, out):
     env = gym.make("sailnav/Yacht-v0", scenario=scenario, **LEAN)
     actions = _actions((n, 2))
     env.reset(seed=1)
-    _stepping_rate(env, actions[:200])  # warm up (the first reset compiles or loads the plant)
+    _stepping_rate(env, actions[:WARMUP])  # warm up (the first reset compiles or loads the plant)
     barrier.wait()
     out.put(_stepping_rate(env, actions))
     env.close()

@@ -96,10 +96,8 @@ class SharedInfo:
             codes = [_CODE[s] for s in status.tolist()]
         except (KeyError, TypeError):
             return False
-        for key, value in self._values.items():
-            value[lo:hi] = info[key]
-        self._codes[lo:hi] = codes
-        self._masks[:, lo:hi] = [info[key] for key in _MASKS]
+        self._fill(lo, hi, [info[key] for key in _NUMERIC], codes,
+                   [info[key] for key in _MASKS])
         return True
 
     def write(self, lo: int, t: np.ndarray, seed: np.ndarray, leg: np.ndarray,
@@ -110,12 +108,19 @@ class SharedInfo:
         ``_info_sink``): no dict is built and nothing is checked but the statuses, whose
         names must be in :data:`STATUS_NAMES` (every status a run can end with is).
         """
-        hi = lo + len(t)
-        v = self._values
-        v["t"][lo:hi], v["seed"][lo:hi], v["leg"][lo:hi] = t, seed, leg
-        v["distance"][lo:hi] = distance
-        self._codes[lo:hi] = [_CODE[s] for s in status.tolist()]
-        self._masks[:, lo:hi] = True
+        self._fill(lo, lo + len(t), (t, seed, leg, distance),
+                   [_CODE[s] for s in status.tolist()], True)
+
+    def _fill(self, lo: int, hi: int, values: Any, codes: list[int], masks: Any) -> None:
+        """Store rows ``lo:hi``: numeric values, status codes and masks.
+
+        ``values`` follow :data:`_NUMERIC`'s order; ``masks`` is one row per key of
+        :data:`LEAN_KEYS`, or one value for all.
+        """
+        for column, value in zip(self._values.values(), values, strict=True):
+            column[lo:hi] = value
+        self._codes[lo:hi] = codes
+        self._masks[:, lo:hi] = masks
 
     def get(self, lo: int = 0, hi: int | None = None) -> dict[str, Any]:
         """The info of the boats ``lo .. hi - 1`` (default: all), as new arrays."""

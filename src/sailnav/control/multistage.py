@@ -255,7 +255,7 @@ class MultistageNMPC(NMPC):
                             for b in range(tree.m)])
             if tree.epigraph is not None and self._p is not None:
                 w0[tree.epigraph] = float(tree.branch_costs(w0, self._p).max())
-            return w0, np.zeros(tree.n_w), tree.initial_multipliers()
+            return w0, *self._initial_multipliers()
         w0 = self._w[self._shift_w]
         lam_x0 = self._lam_x[self._shift_w]
         lam_g0 = self._lam_g[self._shift_g]
@@ -265,6 +265,9 @@ class MultistageNMPC(NMPC):
             w0[zi[n]] = np.asarray(self._phi1(w0[zi[n - 1]], w0[ui[n - 1]],
                                               winds[b][-1])).ravel()
         return w0, lam_x0, lam_g0
+
+    def _initial_multipliers(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros(self.ocp.n_w), self.ocp.initial_multipliers()
 
     def _plan_view(self, w: np.ndarray, wind_h: np.ndarray
                    ) -> tuple[OCP, np.ndarray, np.ndarray]:

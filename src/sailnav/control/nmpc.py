@@ -408,6 +408,7 @@ class NMPC:
         self._u_prev = np.array([0.0, 0.5])
         self.n_steps = 0
         self.n_failed = 0
+        self.n_multiplier_resets = 0
         self.sign_schedule.reset()
         if self.pilot is not None:
             self.pilot.reset()
@@ -519,7 +520,7 @@ class NMPC:
         ocp = self.ocp
         n = self.settings.horizon
         if self._w is None:
-            return (self._initial_guess(z0, wind_h), np.zeros(ocp.n_w), np.zeros(ocp.n_g))
+            return (self._initial_guess(z0, wind_h), *self._initial_multipliers())
         w0 = self._w[ocp.shift_w]
         lam_x0 = self._lam_x[ocp.shift_w]
         lam_g0 = self._lam_g[ocp.shift_g]
@@ -528,6 +529,22 @@ class NMPC:
         w0[ocp.z_idx[n]] = np.asarray(self._phi1(
             w0[ocp.z_idx[n - 1]], w0[ocp.u_idx[n - 1]], wind_h[-1])).ravel()
         return w0, lam_x0, lam_g0
+
+    def _initial_multipliers(self) -> tuple[np.ndarray, np.ndarray]:
+        """``lam_x0, lam_g0`` of a cold start."""
+        return np.zeros(self.ocp.n_w), np.zeros(self.ocp.n_g)
+
+    def _bounded_multipliers(self, lam_x: np.ndarray, lam_g: np.ndarray
+                             ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """The multipliers to carry on, and whether they were replaced.
+
+        These, or a cold start's where one exceeds ``settings.multiplier_limit``.
+        """
+        limit = self.settings.multiplier_limit
+        if limit is None or (np.abs(lam_x).max(initial=0.0) <= limit
+                             and np.abs(lam_g).max(initial=0.0) <= limit):
+            return lam_x, lam_g, False
+        return (*self._initial_multipliers(), True)
 
     # ----------------------------------------------------------------- step
     def step(self, x: np.ndarray, t: float, reference: ReferenceWindow | np.ndarray,
@@ -638,7 +655,11 @@ class NMPC:
     def _adopt(self, res: SolveResult, info: StepInfo, sign: np.ndarray, gate: np.ndarray,
                wind_h: np.ndarray) -> np.ndarray:
         """Keep an applied solution as the plan and warm start; report it; its first input."""
-        self._w, self._lam_x, self._lam_g = res.w, res.lam_x, res.lam_g
+        lam_x, lam_g, reset = self._bounded_multipliers(res.lam_x, res.lam_g)
+        self._w, self._lam_x, self._lam_g = res.w, lam_x, lam_g
+        if reset:
+            self.n_multiplier_resets += 1
+            info.extra["multipliers_reset"] = True
         ocp, w, wind_h = self._plan_view(res.w, wind_h)
         self._n_consecutive_failed = 0
         plan_u = np.array([w[i] for i in ocp.u_idx])
@@ -715,7 +736,8 @@ class NMPC:
                     and np.all(np.isfinite(lam_g))):
                 # the warm solve goes on from where it stopped
                 solver, retry = self._continue_solver, "continued"
-                w0, lam_x0, lam_g0 = w, lam_x, lam_g
+                w0 = w
+                lam_x0, lam_g0, _ = self._bounded_multipliers(lam_x, lam_g)
             else:
                 self._w = None  # the retry starts from the model's roll-out
                 solver, retry = self._init_solver, "cold"

@@ -296,6 +296,18 @@ class NMPCSettings(Strict):
     rti_accept_tol
         The same for a real-time iteration (one full QP step whose shooting gaps are the
         linearisation error); a worse one is replaced by a full solve in the same step.
+    multiplier_limit
+        Largest magnitude of a multiplier carried into a later solve (the next step's
+        shifted warm start, or the continuation of a capped solve). A solve whose
+        multipliers exceed it passes on its primal point with the multipliers of a cold
+        start, and the step reports ``info.extra["multipliers_reset"]``. The Euler and
+        exact Hessians are weighted by the constraint multipliers: in healthy steps of the
+        robustness matrix the largest multiplier is 1e2-1e6, but a QP that piqp does not
+        solve (stopped at its iteration cap, or declared infeasible although it is
+        feasible) leaves 1e10-1e39, and ``sqpmethod`` takes that step regardless. Carried
+        on, such multipliers make every later Hessian as large, the QPs keep failing and
+        the applied iterates carry slacks of 1e4-1e12 (``docs/nmpc.md``, "Multipliers
+        that blow up"). ``None``: no limit.
     hessian
         ``"exact"`` Lagrangian Hessian (convexified by eigenvalue clipping in sqpmethod) or
         ``"gauss-newton"`` (the cost's constant Hessian; cheap but it ignores the curvature
@@ -343,6 +355,7 @@ class NMPCSettings(Strict):
     min_step: Tol = 1e-4
     accept_tol: _upto(10.0, gt=True) = 2e-2
     rti_accept_tol: _upto(10.0, gt=True) = 5e-2
+    multiplier_limit: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = 1e8
     hessian: Literal["exact", "euler", "gauss-newton"] = "euler"
     jit: bool = False
     weights: Weights = Weights()

@@ -61,7 +61,8 @@ class Recorder:
         self.pred_margin_min = np.full((n_steps, len(MARGIN_NAMES)), np.nan)
         self.predicted = np.full((n_steps, horizon + 1, 2), np.nan)
         self.decisions: list[dict[str, Any]] = []
-        """The controller's own decisions (the tack pilot's events), as run events."""
+        """The controller's own events, as run events: the tack pilot's decisions, and the
+        solves whose multipliers were replaced by a cold start's (``multiplier_limit``)."""
 
     def add(self, t: float, x: np.ndarray, u: np.ndarray, wind: np.ndarray,
             wind_meas: np.ndarray, ref: np.ndarray, info: StepInfo,
@@ -101,6 +102,10 @@ class Recorder:
         if ev is not None:
             self.decisions.append({"t": float(ev.t), "kind": f"decision_{ev.kind}",
                                    "detail": ev.detail, "side": int(ev.side)})
+        if info.extra.get("multipliers_reset"):
+            self.decisions.append({"t": float(t), "kind": "solver_multipliers_reset",
+                                   "detail": "multipliers above the limit, a cold start's "
+                                             "carried on"})
         self.n = k + 1
 
     def records(self) -> dict[str, Any]:

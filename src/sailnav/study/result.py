@@ -356,6 +356,9 @@ class RunResult:
             "time_low_controllability_stalled": float(np.sum(dt[low & stalled])),
             "time_low_controllability_sailing": float(np.sum(dt[low & ~stalled])),
             "fallbacks": int(np.nansum(ds.fallback.values)),
+            # solves whose multipliers were not carried on (NMPCSettings.multiplier_limit)
+            "multiplier_resets": sum(e["kind"] == "solver_multipliers_reset"
+                                     for e in self.events),
             # the solves that were not applied at once (RETRY_KINDS: 1 continued, 2 cold)
             "continuations": int(np.sum(retry == 1)),
             "cold_retries": int(np.sum(retry == 2)),

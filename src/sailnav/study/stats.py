@@ -31,7 +31,7 @@ __all__ = [
 SUMMARY_METRICS = ("final_distance", "min_distance", "arrival_time", "rmse_path",
                    "rmse_time", "time_low_controllability",
                    "time_low_controllability_stalled", "time_low_controllability_sailing",
-                   "n_tacks", "fallbacks", "continuations", "cold_retries",
+                   "n_tacks", "fallbacks", "continuations", "cold_retries", "multiplier_resets",
                    "max_slack", "solve_ms_median", "solve_ms_p95", "solve_ms_max",
                    "step_ms_median", "step_ms_p95", "step_ms_max", "nlp_ms_median",
                    "cpu_ms_median", "cpu_ms_p95", "n_decisions", "n_replans",

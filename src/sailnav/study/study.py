@@ -538,6 +538,7 @@ _UNITS = {"final_distance": "m", "min_distance": "m", "arrival_time": "s", "rmse
           "rmse_time": "m", "time_low_controllability": "s",
           "time_low_controllability_stalled": "s", "time_low_controllability_sailing": "s",
           "n_tacks": "", "fallbacks": "", "continuations": "", "cold_retries": "",
+          "multiplier_resets": "",
           "max_slack": "", "solve_ms_median": "ms", "solve_ms_p95": "ms", "solve_ms_max": "ms",
           "step_ms_median": "ms", "step_ms_p95": "ms", "step_ms_max": "ms",
           "nlp_ms_median": "ms", "cpu_ms_median": "ms", "cpu_ms_p95": "ms", "n_decisions": "",

@@ -132,3 +132,20 @@ def test_the_trees_cold_multipliers_keep_the_epigraph_weights():
 def test_a_bad_limit_names_the_key(bad):
     with pytest.raises(ConfigError, match="multiplier_limit"):
         NMPC(model(), {**AWARE, "multiplier_limit": bad})
+
+
+def test_a_run_records_every_reset_as_an_event_and_counts_them():
+    """A limit below every multiplier resets every applied solve; the run counts each."""
+    from sailnav.loop.run import run
+    from sailnav.study.commands import scenario_path
+    from sailnav.study.scenario import load_scenario
+
+    sc = load_scenario(scenario_path("comparison")).with_changes(
+        duration=2.0, controller={"kind": "aware",
+                                  "nmpc": {"jit": False, "multiplier_limit": 1e-3}})
+    res = run(sc, 1)
+    resets = [e for e in res.events if e["kind"] == "solver_multipliers_reset"]
+    applied = round(res.metrics["duration"] / sc.sim.dt_control) - res.metrics["fallbacks"]
+    assert res.metrics["multiplier_resets"] == len(resets) == applied > 0
+    # a cold start's multipliers at every step still steer the boat: no solve fails
+    assert res.metrics["fallbacks"] == 0 and res.status == "completed"

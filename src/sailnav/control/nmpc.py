@@ -268,8 +268,9 @@ class NMPC:
 
     Attributes
     ----------
-    n_steps, n_failed
-        Steps taken and solves that failed (fallback applied) since the last reset.
+    n_steps, n_failed, n_multiplier_resets
+        Steps taken, solves that failed (fallback applied) and applied solves whose
+        multipliers were not carried on (``settings.multiplier_limit``) since the last reset.
     build_mode
         ``"interpreted"``, ``"compiled"``, ``"compiled (cached)"`` or why compilation was
         not used.

@@ -317,3 +317,47 @@ def test_the_batched_plants_screen_passes_only_boats_within_the_limits():
     edge[1, :, 4], edge[1, :, 5] = 15.0, 20.0 * (1 + 1e-15)
     assert list(within_limits(lim, edge)) == [True, False]
     assert not screen(edge).any()
+
+
+def test_the_compiled_step_loops_compute_the_numpy_expressions():
+    from sailnav.env.kernels import action_inputs, perfect_observation, step_progress
+
+    rng = np.random.default_rng(3)
+    n = 64
+    # actions: float32 and float64, outside [-1, 1], NaN and infinities
+    a = rng.uniform(-2.0, 2.0, (n, 2)).astype(np.float32)
+    a[3, 0], a[5, 1], a[7, 0] = np.nan, np.inf, -np.inf
+    scale, offset, sheet_min = np.array([1.05, 0.7]), np.array([0.0, 1.0]), 0.1
+    for arr in (a, a.astype(np.float64)):
+        u = np.empty((n, 2))
+        action_inputs(arr, scale, offset, sheet_min, u)
+        want = (np.clip(arr.astype(float), -1.0, 1.0) + offset) * scale
+        want[:, 1] += sheet_min
+        np.testing.assert_array_equal(u, want)  # NaN where NaN
+    # distance, reward, truncation; the count of boats at the goal or out of the domain
+    x = rng.normal(0.0, 50.0, (n, 8))
+    goal = rng.normal(0.0, 50.0, (n, 2))
+    prev = rng.uniform(0.0, 100.0, n)
+    radius = np.full(n, 20.0)
+    k = rng.integers(0, 10, n)
+    dist, rew, trunc = np.empty(n), np.empty(n), np.empty(n, dtype=bool)
+    special = step_progress(x, goal, prev, radius, 90.0, k, 9, 2.0, 0.05, dist, rew, trunc)
+    d = np.hypot(x[:, 0] - goal[:, 0], x[:, 1] - goal[:, 1])
+    np.testing.assert_allclose(dist, d, rtol=1e-15)
+    np.testing.assert_allclose(rew, 2.0 * (prev - d) - 0.05, rtol=1e-13, atol=1e-13)
+    np.testing.assert_array_equal(trunc, k + 1 >= 9)
+    assert special == int(((d <= 20.0) | (d > 90.0)).sum()) > 0
+    # the observation of perfect sensing: the measured wind's speed at least 0, clipped
+    wind0 = rng.normal([3.0, 0.0], [2.0, 3.0], (n, 10, 2))
+    noise = rng.normal(0.0, 1.0, (n, 10, 2))
+    sd = np.array([0.5, 0.1])
+    low, high = np.full(12, -40.0), np.full(12, 40.0)
+    out = np.empty((n, 12), dtype=np.float32)
+    perfect_observation(goal, x, k, wind0, noise, sd, low, high, out)
+    w = wind0[np.arange(n), k] + sd * noise[np.arange(n), k]
+    v = np.column_stack([goal - x[:, :2], x[:, 2], np.sin(x[:, 3]), np.cos(x[:, 3]),
+                         x[:, 4:8], np.maximum(w[:, 0], 0.0), np.sin(w[:, 1]),
+                         np.cos(w[:, 1])])
+    want = np.clip(v, low, high).astype(np.float32)
+    np.testing.assert_allclose(out, want, rtol=1e-6, atol=1e-6)
+    assert (out[:, 9] >= 0).all() and (np.abs(out) <= 40.0).all()

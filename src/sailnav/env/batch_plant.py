@@ -18,14 +18,31 @@ from typing import Any
 
 import numpy as np
 
+from sailnav.env.kernels import clear_of_limits_rows, plant_arguments
 from sailnav.env.plant import first_violation, interval_function, within_limits
 from sailnav.model.yacht import YachtModel
 from sailnav.sim.simulate import Limits, Status
 
-__all__ = ["BatchPlant", "clear_of_limits"]
+__all__ = ["BatchPlant", "clear_of_limits", "screen_thresholds"]
 
 _MARGIN = 1e-9
 """The screen's relative margin below each limit (far above rounding)."""
+
+
+def screen_thresholds(limits: Limits) -> tuple[np.ndarray, np.ndarray]:
+    """The screen's bounds: on the per-boat maxima of ``|x|`` (8,), and on (distance, speed).
+
+    Each limit of :meth:`sailnav.sim.simulate.Limits.check` lowered by the relative margin
+    :data:`_MARGIN`; the rates and the heel in radians; a state without a limit bounded by
+    the largest finite float (an infinite or NaN state never passes).
+    """
+    big = np.finfo(float).max
+    keep = 1.0 - _MARGIN
+    rate = np.deg2rad(limits.max_rate_deg_s) * keep
+    thr = np.array([big, big, np.deg2rad(limits.max_heel_deg) * keep, big, big, big,
+                    rate, rate])
+    thr2 = np.array([limits.max_radius * keep, limits.max_speed * keep])
+    return thr, thr2
 
 
 def clear_of_limits(limits: Limits) -> Any:
@@ -35,23 +52,17 @@ def clear_of_limits(limits: Limits) -> Any:
     :data:`_MARGIN`, below every limit of :meth:`sailnav.sim.simulate.Limits.check`,
     bounded from the per-boat maxima of ``|x|`` over the sub-steps (the rates and the heel
     compared in radians, the speed and the distance as the ``hypot`` of the maxima of
-    their components, which bounds every sub-step's). A boat that passes is within the
-    limits by :func:`~sailnav.env.plant.within_limits` too; one that does not may still
-    be, and is checked by it. Fewer NumPy calls than ``within_limits``.
+    their components, which bounds every sub-step's; :func:`screen_thresholds`). A boat
+    that passes is within the limits by :func:`~sailnav.env.plant.within_limits` too; one
+    that does not may still be, and is checked by it. One compiled loop over the boats
+    (:func:`~sailnav.env.kernels.clear_of_limits_rows`).
     """
-    big = np.finfo(float).max  # a finite bound: an infinite or NaN state never passes
-    keep = 1.0 - _MARGIN
-    rate = np.deg2rad(limits.max_rate_deg_s) * keep
-    thr = np.array([big, big, np.deg2rad(limits.max_heel_deg) * keep, big, big, big,
-                    rate, rate])
-    thr2 = np.array([limits.max_radius * keep, limits.max_speed * keep])
+    thr, thr2 = screen_thresholds(limits)
 
     def screen(xs: np.ndarray) -> np.ndarray:
-        # the ufuncs' reductions directly: the ndarray methods add a Python call each
-        m = np.maximum.reduce(np.abs(xs), axis=1)
-        # columns (0, 4) and (1, 5): (x, u) and (y, v), so hypot gives (distance, speed)
-        return np.logical_and.reduce(m <= thr, axis=1) & np.logical_and.reduce(
-            np.hypot(m[:, 0:5:4], m[:, 1:6:4]) <= thr2, axis=1)
+        ok = np.empty(xs.shape[0], dtype=bool)
+        clear_of_limits_rows(np.ascontiguousarray(xs, dtype=float), thr, thr2, ok)
+        return ok
 
     return screen
 
@@ -94,7 +105,8 @@ class BatchPlant:
         self._u = slice(nx, nx + nu)
         self._f = slice(nx + nu, n_par - 1)
         self.forcing_size = n_par - 1 - (nx + nu)
-        self._clear = clear_of_limits(limits)
+        self._thr, self._thr2 = screen_thresholds(limits)
+        self._ok = np.empty(n, dtype=bool)
 
     def advance(self, x: np.ndarray, u: np.ndarray, forcing: np.ndarray, k: np.ndarray
                 ) -> tuple[np.ndarray, list[tuple[int, Status, str, float]]]:
@@ -122,12 +134,29 @@ class BatchPlant:
         arg[:, :nx] = x
         arg[:, self._u] = u
         arg[:, self._f] = forcing
+        return self._evaluate(x, k)
+
+    def advance_indexed(self, x: np.ndarray, u: np.ndarray, forcing: np.ndarray,
+                        k: np.ndarray, last: int
+                        ) -> tuple[np.ndarray, list[tuple[int, Status, str, float]]]:
+        """As :meth:`advance`, each boat's forcing row ``forcing[i, min(k[i], last)]``.
+
+        ``forcing`` is (n, n_intervals + 1, forcing_size): every boat's whole
+        :attr:`StepPlant.forcing`; the rows are gathered by a compiled loop
+        (:func:`~sailnav.env.kernels.plant_arguments`).
+        """
+        plant_arguments(x, u, forcing, k, last, self._arg)
+        return self._evaluate(x, k)
+
+    def _evaluate(self, x: np.ndarray, k: np.ndarray
+                  ) -> tuple[np.ndarray, list[tuple[int, Status, str, float]]]:
+        """The mapped call on the argument rows; the limits checked."""
         self._eval()
         xs = self._res
         x_next = xs[:, -1, :].copy()
         stops: list[tuple[int, Status, str, float]] = []
-        ok = self._clear(xs)
-        if ok.all():
+        ok = self._ok
+        if clear_of_limits_rows(xs, self._thr, self._thr2, ok):
             return x_next, stops
         rest = np.flatnonzero(~ok)
         ok[rest] = within_limits(self.limits, xs[rest])

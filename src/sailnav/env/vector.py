@@ -10,7 +10,9 @@ compares them step by step). What changes is how a step is computed:
   CasADi call (:class:`sailnav.env.batch_plant.BatchPlant`), the limits checked for all
   boats at once;
 - the reward, the ends of the episodes, the wind measurement and, with perfect sensing
-  and the lean info, the observation are NumPy expressions over the boats.
+  and the lean info, the observation are computed over the boats at once: by compiled loops
+  (:mod:`sailnav.env.kernels`) when every boat is stepped and none stops, arrives or leaves
+  the domain, by NumPy expressions otherwise.
 
 Each boat keeps a :class:`YachtEnv` for what belongs to its episode (the seed, the
 realised wind and waves, the legs and their plans, the sensors, the measurement noise);
@@ -31,6 +33,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from sailnav.env.batch_plant import BatchPlant
+from sailnav.env.kernels import action_inputs, perfect_observation, step_progress
 from sailnav.env.yacht_env import ENV_SOURCE, YachtEnv, resolve_scenario
 from sailnav.errors import ConfigError
 from sailnav.sim.simulate import Status
@@ -41,6 +44,7 @@ MAX_ENVS = 4096
 """The largest ``num_envs``."""
 
 _RUNNING = "running"
+_KERNEL_FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
 
 
 def _autoreset_mode(mode: object) -> AutoresetMode:
@@ -175,6 +179,8 @@ class YachtVectorEnv(VectorEnv):
         self._boats = np.arange(n)
         self._no_rows = np.zeros(0, dtype=np.int64)
         self._info_masks = np.ones((5, n), dtype=bool)  # the lean info's five keys
+        self._scratch_dist = np.zeros(n)
+        self._scratch_trunc = np.zeros(n, dtype=bool)
         # (t, seed, leg, distance, status) -> None: where a lean info goes instead of a dict
         self._info_sink: Callable[..., None] | None = None
 
@@ -294,8 +300,12 @@ class YachtVectorEnv(VectorEnv):
         if self._discrete:
             a = self._levels[np.asarray(actions).astype(np.int64).reshape(n)]
         else:
-            a = np.asarray(actions, dtype=float).reshape(n, 2)
-            a = np.minimum(np.maximum(a, -1.0), 1.0)  # np.clip's values, fewer calls
+            a = np.asarray(actions).reshape(n, 2)
+            if rows.size == n and a.dtype in _KERNEL_FLOATS:
+                u = np.empty((n, 2))
+                action_inputs(a, self._u_scale, self._u_offset, self._sheet_min, u)
+                return u
+            a = np.minimum(np.maximum(a.astype(float), -1.0), 1.0)  # np.clip's values
         if rows.size != n:
             a = a[rows]
         # rudder a0 delta_r_max; sheet lo + (a1 + 1) (hi - lo) / 2, as ActionMap.to_inputs
@@ -307,10 +317,17 @@ class YachtVectorEnv(VectorEnv):
                  terminated: np.ndarray, truncated: np.ndarray) -> None:
         """One control interval of the boats ``rows``: plant, reward, ends."""
         w = self.settings.reward
+        plant = None
+        if rows.size == self.num_envs and self._batch is not None and w.margin <= 0:
+            plant = self._advance_all(u, rewards, truncated)
+            if plant is None:
+                return
         sel = slice(None) if rows.size == self.num_envs else rows
         k = self._k[sel]
         goal = self._goal[sel]
-        if self._batch is not None:
+        if plant is not None:
+            x, stops = plant
+        elif self._batch is not None:
             x, stops = self._batch_advance(rows, u, k)
         else:
             x, stops = np.empty((rows.size, 8)), []
@@ -365,6 +382,35 @@ class YachtVectorEnv(VectorEnv):
         self._dist[sel] = dist
         rewards[sel], terminated[sel], truncated[sel] = r, term, trunc
 
+    def _advance_all(self, u: np.ndarray, rewards: np.ndarray, truncated: np.ndarray
+                     ) -> tuple[np.ndarray, list[tuple[int, Status, str, float]]] | None:
+        """Every boat's step by compiled loops, when none stops, arrives or leaves.
+
+        The plant, the distances, the rewards and the truncations of :meth:`_advance`
+        (:mod:`sailnav.env.kernels`); ``None`` when the step is done. When a boat violated a
+        limit, is within its goal's radius or has left the domain, the boats' state is left
+        as it was and the plant's ``(x, stops)`` are returned for :meth:`_advance`'s
+        general step.
+        """
+        assert self._batch is not None and self._forcing is not None
+        k = self._k
+        x, stops = self._batch.advance_indexed(self._x, u, self._forcing, k, self.n_steps)
+        if stops:
+            return x, stops
+        w = self.settings.reward
+        dist, trunc = self._scratch_dist, self._scratch_trunc
+        if step_progress(x, self._goal, self._dist, self._radius, self._domain_radius, k,
+                         self.n_steps, w.progress, w.time * self.dt, dist, rewards, trunc):
+            return x, stops
+        self._x[:], self._u[:] = x, u
+        k += 1
+        self._dist[:] = dist
+        if trunc.any():
+            self._status[trunc] = Status.COMPLETED.value
+        self._ended[:] = trunc
+        truncated[:] = trunc
+        return None
+
     def _batch_advance(self, rows: np.ndarray, u: np.ndarray, k: np.ndarray
                        ) -> tuple[np.ndarray, list[tuple[int, Status, str, float]]]:
         """The mapped plant over every boat; the rows' results."""
@@ -392,7 +438,9 @@ class YachtVectorEnv(VectorEnv):
         n = self.num_envs
         if self._fast_obs:
             if rows.size == n:
-                obs = self._fast_observation(slice(None))
+                obs = np.empty((n, 12), dtype=np.float32)
+                perfect_observation(self._goal, self._x, self._k, self._wind0, self._noise,
+                                    self._sd, self._obs_low, self._obs_high, obs)
             else:
                 obs = self._obs.copy()
                 obs[rows] = self._fast_observation(rows)

@@ -23,7 +23,9 @@ pickling of its result, gymnasium's info merging, the shared-memory copies, the 
 the round trip of ``YachtAsyncVectorEnv``'s hand-offs to a worker that does nothing, and
 where the step of ``YachtAsyncVectorEnv(2)`` with the caller stepping boat 0 goes.
 
-``--async-only`` prints the single env and the ``YachtAsyncVectorEnv`` lines only.
+``--async-only`` prints the single env, ``YachtVectorEnv(1)`` in one process (the batched
+code's speed per boat, against which the async lines' scaling reads) and the
+``YachtAsyncVectorEnv`` lines only.
 
 ``--host-scaling`` prints what two processes can give on this machine at all: the single
 env stepped in one process, then two single envs stepped at the same time in two
@@ -203,6 +205,10 @@ def scenario_report(sc, explore, n, rounds, async_only=False):
             _line(f"YachtVectorEnv({b}), 1 process",
                   paired(sc, lambda b=b: YachtVectorEnv(b, sc), n, rounds),
                   1.6 if b == 2 else None)
+    else:
+        # the batched code's own speed per boat, for reading the async ratios against it
+        _line("YachtVectorEnv(1), 1 process", paired(sc, lambda: YachtVectorEnv(1, sc), n,
+                                                     rounds))
     for b in BOATS:
         for label, kw in ASYNC_VARIANTS:
             _line(f"YachtAsyncVectorEnv({b}), {label}",

@@ -2,7 +2,7 @@
 
 For the few boats of a vector env, a NumPy expression costs more in its call than in its
 arithmetic: a step of one boat took about 65 us, of which the plant's compiled interval
-was 7 us and some 60 NumPy calls on arrays of one or two rows most of the rest. Each
+was 7 us and a few dozen NumPy calls on arrays of one or two rows most of the rest. Each
 kernel here is one of those groups of NumPy calls as one loop over the boats (Numba,
 compiled on first use and cached on disk), with the same operations in the same order:
 the inputs from the actions, the plant's argument rows, the limits' screen, the distance

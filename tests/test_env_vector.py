@@ -353,7 +353,7 @@ def test_the_compiled_step_loops_compute_the_numpy_expressions():
     sd = np.array([0.5, 0.1])
     low, high = np.full(12, -40.0), np.full(12, 40.0)
     out = np.empty((n, 12), dtype=np.float32)
-    perfect_observation(goal, x, k, wind0, noise, sd, low, high, out)
+    perfect_observation(np.arange(n), goal, x, k, wind0, noise, sd, low, high, out)
     w = wind0[np.arange(n), k] + sd * noise[np.arange(n), k]
     v = np.column_stack([goal - x[:, :2], x[:, 2], np.sin(x[:, 3]), np.cos(x[:, 3]),
                          x[:, 4:8], np.maximum(w[:, 0], 0.0), np.sin(w[:, 1]),

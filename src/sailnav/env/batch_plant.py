@@ -102,14 +102,12 @@ class BatchPlant:
         self._buf, self._eval = self.function.buffer()
         self._buf.set_arg(0, memoryview(self._arg))
         self._buf.set_res(0, memoryview(self._res))
-        self._u = slice(nx, nx + nu)
-        self._f = slice(nx + nu, n_par - 1)
         self.forcing_size = n_par - 1 - (nx + nu)
         self._thr, self._thr2 = screen_thresholds(limits)
         self._ok = np.empty(n, dtype=bool)
 
-    def advance(self, x: np.ndarray, u: np.ndarray, forcing: np.ndarray, k: np.ndarray
-                ) -> tuple[np.ndarray, list[tuple[int, Status, str, float]]]:
+    def advance(self, x: np.ndarray, u: np.ndarray, forcing: np.ndarray, k: np.ndarray,
+                last: int) -> tuple[np.ndarray, list[tuple[int, Status, str, float]]]:
         """Advance every boat over its interval ``k[i]`` with its input ``u[i]`` held.
 
         Parameters
@@ -117,10 +115,14 @@ class BatchPlant:
         x, u
             States (n, 8) and inputs (n, 2).
         forcing
-            (n, forcing_size): each boat's row of :attr:`StepPlant.forcing` for its
-            interval (the wind and wave force at the stage times).
+            (n, n_intervals + 1, forcing_size): every boat's whole :attr:`StepPlant.forcing`
+            (the wind and wave force at the stage times of each interval); boat ``i`` takes
+            its row ``min(k[i], last)``, gathered by a compiled loop
+            (:func:`~sailnav.env.kernels.plant_arguments`).
         k
             (n,) interval indices (the start times are ``k dt_control``).
+        last
+            The last interval with a forcing row.
 
         Returns
         -------
@@ -128,22 +130,6 @@ class BatchPlant:
             The states at the end of the interval, (n, 8), a new array; for a boat that
             violated a limit, the last state within every limit. ``stops`` lists
             ``(i, status, message, t_stop)`` for those boats.
-        """
-        nx = self.model.nx
-        arg = self._arg
-        arg[:, :nx] = x
-        arg[:, self._u] = u
-        arg[:, self._f] = forcing
-        return self._evaluate(x, k)
-
-    def advance_indexed(self, x: np.ndarray, u: np.ndarray, forcing: np.ndarray,
-                        k: np.ndarray, last: int
-                        ) -> tuple[np.ndarray, list[tuple[int, Status, str, float]]]:
-        """As :meth:`advance`, each boat's forcing row ``forcing[i, min(k[i], last)]``.
-
-        ``forcing`` is (n, n_intervals + 1, forcing_size): every boat's whole
-        :attr:`StepPlant.forcing`; the rows are gathered by a compiled loop
-        (:func:`~sailnav.env.kernels.plant_arguments`).
         """
         plant_arguments(x, u, forcing, k, last, self._arg)
         return self._evaluate(x, k)

@@ -118,17 +118,18 @@ def step_progress(x: np.ndarray, goal: np.ndarray, dist_prev: np.ndarray,
 
 
 @njit(cache=True)
-def perfect_observation(goal: np.ndarray, x: np.ndarray, k: np.ndarray, wind0: np.ndarray,
-                        noise: np.ndarray, sd: np.ndarray, low: np.ndarray, high: np.ndarray,
-                        out: np.ndarray) -> None:  # pragma: no cover  (compiled)
-    """The observation of perfect sensing of boat ``i`` into ``out[i]`` (float32).
+def perfect_observation(rows: np.ndarray, goal: np.ndarray, x: np.ndarray, k: np.ndarray,
+                        wind0: np.ndarray, noise: np.ndarray, sd: np.ndarray, low: np.ndarray,
+                        high: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+    """The observation of perfect sensing of boat ``i = rows[j]`` into ``out[j]`` (float32).
 
     ``[goal - (x, y), phi, sin psi, cos psi, u, v, p, r, V_meas, sin a_meas, cos a_meas]``
     with the measured wind ``wind0[i, k_i] + sd * noise[i, k_i]`` (its speed at least 0),
     clipped to ``[low, high]``, as :meth:`YachtEnv._observe` with perfect sensing.
     """
     vec = np.empty(12)
-    for i in range(x.shape[0]):
+    for j in range(rows.shape[0]):
+        i = rows[j]
         kk = k[i]
         speed = wind0[i, kk, 0] + sd[0] * noise[i, kk, 0]
         if speed < 0.0:
@@ -146,10 +147,10 @@ def perfect_observation(goal: np.ndarray, x: np.ndarray, k: np.ndarray, wind0: n
         vec[9] = speed
         vec[10] = math.sin(direction)
         vec[11] = math.cos(direction)
-        for j in range(12):
-            v = vec[j]
-            if v < low[j]:
-                v = low[j]
-            elif v > high[j]:
-                v = high[j]
-            out[i, j] = np.float32(v)
+        for m in range(12):
+            v = vec[m]
+            if v < low[m]:
+                v = low[m]
+            elif v > high[m]:
+                v = high[m]
+            out[j, m] = np.float32(v)

@@ -10,9 +10,9 @@ compares them step by step). What changes is how a step is computed:
   CasADi call (:class:`sailnav.env.batch_plant.BatchPlant`), the limits checked for all
   boats at once;
 - the reward, the ends of the episodes, the wind measurement and, with perfect sensing
-  and the lean info, the observation are computed over the boats at once: by compiled loops
-  (:mod:`sailnav.env.kernels`) when every boat is stepped and none stops, arrives or leaves
-  the domain, by NumPy expressions otherwise.
+  and the lean info, the observation are computed over the boats at once by compiled loops
+  (:mod:`sailnav.env.kernels`); a boat that stops, arrives or leaves the domain is then
+  handled on its own.
 
 Each boat keeps a :class:`YachtEnv` for what belongs to its episode (the seed, the
 realised wind and waves, the legs and their plans, the sensors, the measurement noise);
@@ -179,8 +179,6 @@ class YachtVectorEnv(VectorEnv):
         self._boats = np.arange(n)
         self._no_rows = np.zeros(0, dtype=np.int64)
         self._info_masks = np.ones((5, n), dtype=bool)  # the lean info's five keys
-        self._scratch_dist = np.zeros(n)
-        self._scratch_trunc = np.zeros(n, dtype=bool)
         # (t, seed, leg, distance, status) -> None: where a lean info goes instead of a dict
         self._info_sink: Callable[..., None] | None = None
 
@@ -301,33 +299,28 @@ class YachtVectorEnv(VectorEnv):
             a = self._levels[np.asarray(actions).astype(np.int64).reshape(n)]
         else:
             a = np.asarray(actions).reshape(n, 2)
-            if rows.size == n and a.dtype in _KERNEL_FLOATS:
-                u = np.empty((n, 2))
-                action_inputs(a, self._u_scale, self._u_offset, self._sheet_min, u)
-                return u
-            a = np.minimum(np.maximum(a.astype(float), -1.0), 1.0)  # np.clip's values
+            if a.dtype not in _KERNEL_FLOATS:
+                a = a.astype(float)
         if rows.size != n:
             a = a[rows]
         # rudder a0 delta_r_max; sheet lo + (a1 + 1) (hi - lo) / 2, as ActionMap.to_inputs
-        u = (a + self._u_offset) * self._u_scale
-        u[:, 1] += self._sheet_min
+        u = np.empty((rows.size, 2))
+        action_inputs(a, self._u_scale, self._u_offset, self._sheet_min, u)
         return u
 
     def _advance(self, rows: np.ndarray, u: np.ndarray, rewards: np.ndarray,
                  terminated: np.ndarray, truncated: np.ndarray) -> None:
-        """One control interval of the boats ``rows``: plant, reward, ends."""
+        """One control interval of the boats ``rows``: plant, reward, ends.
+
+        The distance, the base reward and the truncation come from one compiled loop
+        (:func:`~sailnav.env.kernels.step_progress`); a step in which no boat violated a
+        limit, came within its goal's radius or left the domain ends there.
+        """
         w = self.settings.reward
-        plant = None
-        if rows.size == self.num_envs and self._batch is not None and w.margin <= 0:
-            plant = self._advance_all(u, rewards, truncated)
-            if plant is None:
-                return
         sel = slice(None) if rows.size == self.num_envs else rows
         k = self._k[sel]
         goal = self._goal[sel]
-        if plant is not None:
-            x, stops = plant
-        elif self._batch is not None:
+        if self._batch is not None:
             x, stops = self._batch_advance(rows, u, k)
         else:
             x, stops = np.empty((rows.size, 8)), []
@@ -336,13 +329,32 @@ class YachtVectorEnv(VectorEnv):
                                                                         int(k[j]))
                 if status is not None:
                     stops.append((j, status, msg, t_stop))
+        # distance to the goal of the leg sailed at the start of the step
+        dist, r = np.empty(rows.size), np.empty(rows.size)
+        trunc = np.empty(rows.size, dtype=bool)
+        special = step_progress(x, goal, self._dist[sel], self._radius[sel],
+                                self._domain_radius, k, self.n_steps, w.progress,
+                                w.time * self.dt, dist, r, trunc)
         self._x[sel], self._u[sel] = x, u
         k = k + 1
         self._k[sel] = k
-        # distance to the goal of the leg sailed at the start of the step
-        dist = np.hypot(x[:, 0] - goal[:, 0], x[:, 1] - goal[:, 1])
-        r = w.progress * (self._dist[sel] - dist) - w.time * self.dt
         term = np.zeros(rows.size, dtype=bool)
+        if stops or special or w.margin > 0:
+            self._ends(rows, sel, x, u, k, stops, dist, r, term, trunc)
+        if trunc.any():
+            self._status[rows[trunc]] = Status.COMPLETED.value
+        self._ended[sel] = term | trunc
+        self._dist[sel] = dist
+        rewards[sel], terminated[sel], truncated[sel] = r, term, trunc
+
+    def _ends(self, rows: np.ndarray, sel: slice | np.ndarray, x: np.ndarray, u: np.ndarray,
+              k: np.ndarray, stops: list[tuple[int, Status, str, float]], dist: np.ndarray,
+              r: np.ndarray, term: np.ndarray, trunc: np.ndarray) -> None:
+        """A step's limits, arrivals, departures and shaping.
+
+        Updates ``dist``, ``r``, ``term`` and ``trunc`` in place.
+        """
+        w = self.settings.reward
         for j, status, _msg, _t in stops:
             term[j] = True
             self._status[rows[j]] = status.value
@@ -374,42 +386,7 @@ class YachtVectorEnv(VectorEnv):
             for j, i in enumerate(rows):
                 env = self.envs[i]
                 r[j] += w.margin * env._shaping(x[j], u[j], self._wind0[i, k[j]])
-        trunc = k >= self.n_steps
-        if trunc.any():
-            trunc &= ~term
-            self._status[rows[trunc]] = Status.COMPLETED.value
-        self._ended[sel] = term | trunc
-        self._dist[sel] = dist
-        rewards[sel], terminated[sel], truncated[sel] = r, term, trunc
-
-    def _advance_all(self, u: np.ndarray, rewards: np.ndarray, truncated: np.ndarray
-                     ) -> tuple[np.ndarray, list[tuple[int, Status, str, float]]] | None:
-        """Every boat's step by compiled loops, when none stops, arrives or leaves.
-
-        The plant, the distances, the rewards and the truncations of :meth:`_advance`
-        (:mod:`sailnav.env.kernels`); ``None`` when the step is done. When a boat violated a
-        limit, is within its goal's radius or has left the domain, the boats' state is left
-        as it was and the plant's ``(x, stops)`` are returned for :meth:`_advance`'s
-        general step.
-        """
-        assert self._batch is not None and self._forcing is not None
-        k = self._k
-        x, stops = self._batch.advance_indexed(self._x, u, self._forcing, k, self.n_steps)
-        if stops:
-            return x, stops
-        w = self.settings.reward
-        dist, trunc = self._scratch_dist, self._scratch_trunc
-        if step_progress(x, self._goal, self._dist, self._radius, self._domain_radius, k,
-                         self.n_steps, w.progress, w.time * self.dt, dist, rewards, trunc):
-            return x, stops
-        self._x[:], self._u[:] = x, u
-        k += 1
-        self._dist[:] = dist
-        if trunc.any():
-            self._status[trunc] = Status.COMPLETED.value
-        self._ended[:] = trunc
-        truncated[:] = trunc
-        return None
+        trunc &= ~term
 
     def _batch_advance(self, rows: np.ndarray, u: np.ndarray, k: np.ndarray
                        ) -> tuple[np.ndarray, list[tuple[int, Status, str, float]]]:
@@ -421,8 +398,7 @@ class YachtVectorEnv(VectorEnv):
         else:
             all_u, all_k = self._u.copy(), self._k.copy()
             all_u[rows], all_k[rows] = u, k
-        forcing = self._forcing[self._boats, np.minimum(all_k, self.n_steps)]
-        x, stops = self._batch.advance(self._x, all_u, forcing, all_k)
+        x, stops = self._batch.advance(self._x, all_u, self._forcing, all_k, self.n_steps)
         if rows.size == n:
             return x, stops
         where = {int(i): j for j, i in enumerate(rows)}
@@ -437,13 +413,17 @@ class YachtVectorEnv(VectorEnv):
         """
         n = self.num_envs
         if self._fast_obs:
+            assert self._wind0 is not None and self._noise is not None
             if rows.size == n:
                 obs = np.empty((n, 12), dtype=np.float32)
-                perfect_observation(self._goal, self._x, self._k, self._wind0, self._noise,
-                                    self._sd, self._obs_low, self._obs_high, obs)
+                target = obs
             else:
                 obs = self._obs.copy()
-                obs[rows] = self._fast_observation(rows)
+                target = np.empty((rows.size, 12), dtype=np.float32)
+            perfect_observation(rows, self._goal, self._x, self._k, self._wind0, self._noise,
+                                self._sd, self._obs_low, self._obs_high, target)
+            if target is not obs:
+                obs[rows] = target
             return obs, self._lean_info() if info else None
         obs = self._obs.copy()
         infos: dict[str, Any] = {}
@@ -461,27 +441,6 @@ class YachtVectorEnv(VectorEnv):
         for j, key in enumerate(list(infos)):
             infos["_" + key] = masks[j]
         return infos
-
-    def _fast_observation(self, rows: np.ndarray | slice) -> np.ndarray:
-        """The observation of perfect sensing, vectorised (``YachtEnv._observe``'s vector)."""
-        assert self._wind0 is not None and self._noise is not None
-        k = self._k[rows]
-        x = self._x[rows]
-        boats = self._boats if isinstance(rows, slice) else rows
-        w = self._wind0[boats, k] + self._sd * self._noise[boats, k]
-        w[:, 0] = np.maximum(w[:, 0], 0.0)
-        vec = np.empty((len(x), 12))
-        np.subtract(self._goal[rows], x[:, :2], out=vec[:, 0:2])
-        vec[:, 2] = x[:, 2]
-        np.sin(x[:, 3], out=vec[:, 3])
-        np.cos(x[:, 3], out=vec[:, 4])
-        vec[:, 5:9] = x[:, 4:8]
-        vec[:, 9] = w[:, 0]
-        np.sin(w[:, 1], out=vec[:, 10])
-        np.cos(w[:, 1], out=vec[:, 11])
-        # np.clip's values, fewer calls
-        np.maximum(vec, self._obs_low, out=vec)
-        return np.minimum(vec, self._obs_high, out=vec).astype(np.float32)
 
     def _sync_boat(self, i: int) -> None:
         """Hand the vector's state of boat ``i`` to its environment (for its own code)."""

@@ -190,3 +190,61 @@ def test_a_solve_returns_a_frozen_result():
     assert bad.fallback and bad.iterations == 0 and "exception" in bad.status
     assert np.isnan(bad.extra["constraint_violation"])
     assert np.all(np.isfinite(u))
+
+
+NORTH_WEST_ASTERN = np.array([5.0, -10.0])   # behind, over the bow's port side of the wind
+SOUTH_WEST_ASTERN = np.array([-5.0, -10.0])  # behind, downwind
+
+
+@pytest.mark.parametrize(("target", "gybe", "expected"), [
+    # The shorter way to the North-West (153 deg to port) passes head to wind: the rule
+    # sends the boat round to starboard, bearing away (the windward sway side).
+    (NORTH_WEST_ASTERN, None, (1.0, -1.0)),
+    (NORTH_WEST_ASTERN, 90.0, (-1.0, 1.0)),
+    (NORTH_WEST_ASTERN, 160.0, (1.0, -1.0)),   # a turn below the threshold: as before
+    # The shorter way to the South-West (153 deg to starboard) already bears away.
+    (SOUTH_WEST_ASTERN, None, (-1.0, 1.0)),
+    (SOUTH_WEST_ASTERN, 90.0, (-1.0, 1.0)),
+])
+def test_a_large_turn_through_the_wind_goes_round_the_other_way(target, gybe, expected):
+    s = schedule(gybe_turn_deg=gybe)
+    np.testing.assert_array_equal(s.end_signs(state(), REF, WIND, target), expected)
+
+
+def test_a_small_turn_through_the_wind_stays_the_shorter_way():
+    # Heading North-East, a target 17 deg west of North: 62 deg to port, through the wind.
+    x = state()
+    x[3] = np.pi / 4
+    ref = np.tile([0.0, 0.0, np.pi / 4, 2.0], (N + 1, 1))
+    target = np.array([10.0, -3.0])
+    for gybe in (None, 90.0):
+        assert schedule(gybe_turn_deg=gybe).end_signs(x, ref, WIND, target)[1] == -1.0
+
+
+@pytest.mark.parametrize("gybe", [None, 90.0])
+def test_a_point_astern_to_windward_is_reached_by_gybing_not_by_luffing(gybe):
+    # Beam reach East in 4 m/s from North; the reference holds a point 10 m astern and 5 m
+    # to windward. The shorter turn (153 deg to port) passes head to wind, where the
+    # sign-locked rows cannot be met: the shorter-way rule luffs to close-hauled on the same
+    # tack and sails away; the gybe rule comes round through the wind astern, onto the
+    # other tack, and closes on the point.
+    from sailnav.control.settings import NMPCSettings
+
+    leg = beam_leg(0.0)
+    point = np.array([5.0, -10.0])
+    leg.reference = ReferenceWindow(np.array([0.0, 60.0]),
+                                    np.array([[*point, EAST, 0.0]] * 2))
+    ctrl = NMPC(model(), NMPCSettings(constraints=ConstraintSettings(gybe_turn_deg=gybe),
+                                      jit=False))
+    rec = closed_loop(ctrl, leg, 25.0)
+    x = np.array(rec["x"])
+    off_wind = np.abs(np.angle(np.exp(1j * x[:, 3])))  # the wind comes from psi = 0
+    dist = np.hypot(*(x[:, :2] - point).T)
+    assert not any(i.fallback for i in rec["info"])
+    if gybe is None:
+        assert off_wind.max() < np.deg2rad(100.0)      # never bears away
+        assert dist[-1] > dist[-26] > dist[0]           # sails away
+    else:
+        assert off_wind.max() > np.deg2rad(175.0)      # through the wind astern
+        assert off_wind.min() > np.deg2rad(30.0)       # never into the no-go zone
+        assert dist[-1] < dist[-26] - 3.0               # closing, the last 5 s

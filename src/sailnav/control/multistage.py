@@ -288,7 +288,7 @@ class MultistageNMPC(NMPC):
         info.extra["terminal_slack"] = float(max(
             w[tree.w_index[b][base.terminal_slack]].max(initial=0.0) for b in range(tree.m)))
         if base.n_margins:
-            active = gate.T > 0.5
+            active = gate.T > 0.0
             worst = 0.0
             for b in range(tree.m):
                 slacks = np.array([w[tree.w_index[b][s]] for s in base.margin_slack])

@@ -248,6 +248,24 @@ def solver_options(settings: NMPCSettings, ocp: OCP, full: bool = False,
     raise ValueError(f"unknown solver {st.solver!r}")  # unreachable: settings are validated
 
 
+
+def _no_closer_than(xs: np.ndarray, ws: np.ndarray, angle: float) -> np.ndarray:
+    """States ``xs`` (rows) turned no closer than ``angle`` to the wind ``ws``.
+
+    A row whose heading lies closer than ``angle`` to the wind of its row of ``ws``
+    (``[V_tw, alpha_tw]``) is turned onto the course ``angle`` off it, on its own side (head
+    to wind: the positive side); the others are as they are.
+    """
+    wind_from = ws[:, 1] + np.pi
+    off = np.mod(xs[:, 3] - wind_from + np.pi, 2 * np.pi) - np.pi
+    pinched = np.abs(off) < angle
+    if not pinched.any():
+        return xs
+    out = xs.copy()
+    side = np.where(off >= 0.0, 1.0, -1.0)
+    out[pinched, 3] = xs[pinched, 3] + (side * angle - off)[pinched]
+    return out
+
 class NMPC:
     """Nonlinear MPC tracking a reference with the yacht model.
 
@@ -295,18 +313,19 @@ class NMPC:
         self._margin_map = (margin_fn.map(self.settings.horizon + 1)
                             if margin_fn is not None else None)
         self._surge_gate: ca.Function | None = None
-        """``surge_gate = "attainable"``: the surge margin at the best sheet, mapped over the
-        stages (see :meth:`_gate_surge`)."""
+        """``surge_gate = "attainable"`` or ``"relaxed"``: the surge margin at the best sheet,
+        mapped over the stages (see :meth:`_gate_surge`)."""
         c = self.settings.constraints
-        if (c is not None and c.surge and c.surge_gate == "attainable"
+        if (c is not None and c.surge and c.surge_gate != "always"
                 and "surge" in self.families):
-            from sailnav.control.constraints import surge_attainable
+            from sailnav.control.constraints import margin_settings, surge_attainable
 
             gate_fn = surge_attainable(self.prediction_model, c).map(self.settings.horizon + 1)
             if self.settings.jit:
                 gate_fn, _ = compiled_function(gate_fn)
             self._surge_gate = gate_fn
             self._surge_row = self.families.index("surge")
+            self._surge_scale = margin_settings(c).scale("surge")
         self.ocp = self._build_problem(margin_fn)
         plugin, opts = self._solver_options()
         library = None
@@ -624,7 +643,9 @@ class NMPC:
         return u, info
 
     def _gate_surge(self, x: np.ndarray, gate: np.ndarray, wind_h: np.ndarray) -> int:
-        """Switch the surge rows off where no sheet gives surge authority; how many.
+        """Switch off or relax the surge rows where no sheet gives surge authority; how many.
+
+        ``surge_gate = "attainable"`` switches them off, ``"relaxed"`` lowers them.
 
         Stage ``k`` is judged at the previous plan's prediction for its time (the plan
         shifted one stage, its last state held; the measured state at stage 0), with that
@@ -638,9 +659,18 @@ class NMPC:
             xs = np.tile(x, (n + 1, 1))
             us = np.tile(self._u_prev, (n + 1, 1))
         ws = np.vstack([wind_h, wind_h[-1:]])
-        band = self.settings.constraints.surge_gate_margin
-        off = np.asarray(self._surge_gate(xs.T, us.T, ws.T)).ravel() < -band
-        gate[self._surge_row, off] = 0.0
+        c = self.settings.constraints
+        if c.surge_gate == "relaxed" and c.surge_relax_at == "close_hauled":
+            xs = _no_closer_than(xs, ws, np.deg2rad(c.tacking.beat_angle_deg))
+        band = c.surge_gate_margin
+        attainable = np.asarray(self._surge_gate(xs.T, us.T, ws.T)).ravel()
+        off = attainable < -band
+        if c.surge_gate == "relaxed":
+            # gate g + 1 - gate >= 0 with gate = 1 / (1 + d) is g >= -d.
+            d = np.where(off, (-band - attainable) / self._surge_scale, 0.0)
+            gate[self._surge_row] /= 1.0 + d
+        else:
+            gate[self._surge_row, off] = 0.0
         return int(off.sum())
 
     def _parameters(self, z0: np.ndarray, ref: np.ndarray, wind_h: np.ndarray,
@@ -678,7 +708,7 @@ class NMPC:
             margin_map = self._margin_map
             info.defer_margins(lambda: np.asarray(margin_map(
                 pred.T, u_stage.T, wind_stage.T, sign)).T)
-            active = gate.T > 0.5
+            active = gate.T > 0.0
             info.extra["margin_active"] = active
             slacks = np.array([w[s] for s in ocp.margin_slack])
             info.max_slack = float(max(slacks[active].max(initial=0.0), 0.0)

@@ -165,6 +165,14 @@ class ConstraintSettings(Strict):
         windward side: a turn sideslips the hull out of the turn, so bearing away reverses
         the leeway, and the leeward sign would forbid the turn. ``None``: always the
         leeway side of the reference's tack.
+    gybe_turn_deg
+        Receding rule, yaw rate: a turn towards the reference of more than this (deg) whose
+        shorter way passes head to wind takes the other way, bearing away through the wind
+        astern (a gybe). The sign-locked rows are unattainable head to wind, so a boat sent
+        round the short way by an unplanned large turn (after passing its goal, or coming
+        round again for a missed approach) luffs into the no-go zone and stalls there; a
+        tack is the reference's or the tack pilot's decision, with the rows suspended.
+        ``None`` (default): always the shorter way.
     during_tack
         ``"suspend"`` (default): the margin rows are off at the nodes within ``tack_pad``
         seconds of a planned tack switch of the reference (the planner's deliberate passage
@@ -195,11 +203,28 @@ class ConstraintSettings(Strict):
         restores surge authority: a row imposed there only buys slack, whose penalty bends
         the path towards more thrust (in the light gusty wind of the robustness matrix the
         surge row was violated for 46 of 60-75 s and the aware controller arrived 8-15 s
-        after the baseline). Gated rows are counted in ``info.extra["surge_gated"]``.
+        after the baseline). ``"relaxed"``: the row at every stage, its requirement lowered
+        by what the boat cannot attain there: the applied thrust must exceed the resistance
+        less the shortfall of the thrust at the best sheet, ``tau - F_rh >= min(0,
+        tau_best - F_rh)`` (same evaluation as ``"attainable"``). Where a sheet gives
+        surge authority this is the paper's row; in a lull it asks for the best sheet
+        instead of the impossible, and it moves continuously with the estimated wind
+        rather than switching the row on and off. It is carried by a fractional gate
+        ``1 / (1 + d)``, ``d`` the shortfall in the row's scale: the gated row ``gate g +
+        1 - gate >= 0`` is exactly ``g >= -d`` (its slack is weighted by the gate).
+        Gated or relaxed rows are counted in ``info.extra["surge_gated"]``.
+    surge_relax_at
+        Where ``"relaxed"`` takes the thrust at the best sheet. ``"stage"``: at the stage's
+        predicted state. ``"close_hauled"``: at that state turned, where it points closer
+        to the wind than the beat angle (``tacking.beat_angle_deg``), onto the close-hauled
+        course of its tack, so that a boat pinched in a wind it could sail in keeps the
+        paper's row (bearing away restores its thrust) while a lull or too much speed,
+        which no course cures, still relaxes it.
     surge_gate_margin
         How far (N) the thrust at the best sheet must fall short of the resistance before
-        ``"attainable"`` switches a surge row off: a dead band against a measured wind
-        whose noise moves the margin about 0 in light air.
+        ``"attainable"`` switches a surge row off, or ``"relaxed"`` lowers it (by the
+        shortfall beyond this band): a dead band against a measured wind whose noise moves
+        the margin about 0 in light air.
     surge_sheets
         Sheets of the ``available`` form's maximum in the NMPC and in the gate (the analysis
         uses 30, 3 deg of angle of attack apart; every sheet is another evaluation of the
@@ -222,6 +247,7 @@ class ConstraintSettings(Strict):
     sign_band_deg: _upto(90.0) = 0.5
     sign_lookahead: _upto(60.0) = 2.0
     sway_turn_deg: _upto(180.0) | None = 5.0
+    gybe_turn_deg: _upto(180.0) | None = None
     during_tack: Literal["suspend", "keep"] = "suspend"
     tack_pad: _upto(60.0) = 1.0
     soft: bool = True
@@ -229,7 +255,8 @@ class ConstraintSettings(Strict):
     slack_l2: _upto(1e8) = 10.0
     resistance: Literal["table", "cubic"] = "table"
     surge_form: Literal["applied", "available"] = "applied"
-    surge_gate: Literal["always", "attainable"] = "always"
+    surge_gate: Literal["always", "attainable", "relaxed"] = "always"
+    surge_relax_at: Literal["stage", "close_hauled"] = "stage"
     surge_gate_margin: _upto(1e5) = 0.0
     surge_sheets: Annotated[int, Field(ge=2, le=50)] = 8
     scales: dict[Family, _upto(1e6, gt=True)] = Field(default_factory=dict)

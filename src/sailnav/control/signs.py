@@ -154,7 +154,9 @@ class SignSchedule:
         when the turn towards ``target`` bears away by more than ``sway_turn_deg``. Yaw
         rate: the turn towards ``target`` (the reference one look-ahead time beyond the
         horizon) seen from the predicted last state of the previous plan ``pred`` (the
-        state ``x`` without a plan). Inside the dead band a sign keeps its last value.
+        state ``x`` without a plan), the shorter way unless ``gybe_turn_deg`` sends a large
+        turn round through the wind astern. Inside the dead band a sign keeps its last
+        value.
         """
         c = self.settings
         band = np.deg2rad(c.sign_band_deg)
@@ -169,7 +171,12 @@ class SignSchedule:
         yd = xe[4] * np.sin(xe[3]) + xe[5] * np.cos(xe[3]) * cphi
         course = np.arctan2(yd, xd) if np.hypot(xd, yd) > 1e-6 else xe[3]
         bearing = np.arctan2(target[1] - xe[1], target[0] - xe[0])
-        sigma = np.angle(np.exp(1j * (bearing - course)))
+        sigma = float(np.angle(np.exp(1j * (bearing - course))))
+        if c.gybe_turn_deg is not None and abs(sigma) > np.deg2rad(c.gybe_turn_deg):
+            # The shorter way passes head to wind when the wind's bearing lies within it.
+            head = float(np.angle(np.exp(1j * (wind_from - course))))
+            if np.sign(head) == np.sign(sigma) and abs(head) < abs(sigma):
+                sigma -= 2 * np.pi * np.sign(sigma)
         if abs(sigma) > band:
             out[1] = np.sign(sigma)
         # Bearing away (turning away from the wind) sideslips the hull to windward: a

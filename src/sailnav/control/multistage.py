@@ -266,6 +266,10 @@ class MultistageNMPC(NMPC):
                                               winds[b][-1])).ravel()
         return w0, lam_x0, lam_g0
 
+    def _soft_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """None: the tree's cold start keeps its slacks at 0."""
+        return np.arange(0), np.arange(0)
+
     def _initial_multipliers(self) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros(self.ocp.n_w), self.ocp.initial_multipliers()
 

@@ -327,6 +327,9 @@ class NMPC:
             self._surge_row = self.families.index("surge")
             self._surge_scale = margin_settings(c).scale("surge")
         self.ocp = self._build_problem(margin_fn)
+        self._g_fn: ca.Function | None = None
+        """The soft rows of the NLP as a function of ``(w, p)`` (built at the first cold
+        start that needs it, :meth:`_feasible_slacks`)."""
         plugin, opts = self._solver_options()
         library = None
         hess = None
@@ -550,6 +553,38 @@ class NMPC:
             w0[ocp.z_idx[n - 1]], w0[ocp.u_idx[n - 1]], wind_h[-1])).ravel()
         return w0, lam_x0, lam_g0
 
+    def _feasible_slacks(self, w: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """``w`` with the soft rows' slacks raised to what the rows lack there.
+
+        A cold start's roll-out leaves every slack at 0, so a margin row it violates (a
+        boat started head to wind, or turning out of a tack) starts the solve infeasible by
+        the whole violation; with ``cold_slacks = "feasible"`` each slack starts at its
+        row's shortfall instead, and the roll-out is a feasible point of the soft problem.
+        """
+        if self.settings.cold_slacks != "feasible":
+            return w
+        rows, idx = self._soft_rows()
+        if rows.size == 0:
+            return w
+        if self._g_fn is None:
+            self._g_fn = ca.Function("soft_rows", [self.ocp.nlp["x"], self.ocp.nlp["p"]],
+                                     [self.ocp.nlp["g"][rows.tolist()]])
+        g = np.asarray(self._g_fn(w, p)).ravel()
+        if not np.all(np.isfinite(g)):
+            return w
+        w = w.copy()
+        w[idx] += np.maximum(self.ocp.lbg[rows] - g, 0.0)
+        return w
+
+    def _soft_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rows of ``g`` with a slack, and the slacks' indices in ``w`` (pairwise)."""
+        ocp = self.ocp
+        if self.settings.constraints is not None and not self.settings.constraints.soft:
+            return np.arange(0), np.arange(0)
+        rows = np.concatenate([*ocp.margin_rows, ocp.terminal_rows]).astype(int)
+        idx = np.concatenate([*ocp.margin_slack, ocp.terminal_slack]).astype(int)
+        return rows, idx
+
     def _initial_multipliers(self) -> tuple[np.ndarray, np.ndarray]:
         """``lam_x0, lam_g0`` of a cold start."""
         return np.zeros(self.ocp.n_w), np.zeros(self.ocp.n_g)
@@ -741,6 +776,8 @@ class NMPC:
         retry = "none"
         solver = self._init_solver if self._w is None else self.solver
         w0, lam_x0, lam_g0 = self._warm_start(z0, wind_h)
+        if solver is self._init_solver:
+            w0 = self._feasible_slacks(w0, p)
         while True:
             self._last_solver = solver
             t0 = time.perf_counter()
@@ -773,6 +810,7 @@ class NMPC:
                 self._w = None  # the retry starts from the model's roll-out
                 solver, retry = self._init_solver, "cold"
                 w0, lam_x0, lam_g0 = self._warm_start(z0, wind_h)
+                w0 = self._feasible_slacks(w0, p)
 
     def _acceptable(self, stats: dict, status: str, w: np.ndarray, g: np.ndarray,
                     warm: bool = True) -> tuple[bool, float, float]:

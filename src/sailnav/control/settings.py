@@ -335,6 +335,12 @@ class NMPCSettings(Strict):
         on, such multipliers make every later Hessian as large, the QPs keep failing and
         the applied iterates carry slacks of 1e4-1e12 (``docs/nmpc.md``, "Multipliers
         that blow up"). ``None``: no limit.
+    cold_slacks
+        The slacks of a cold start (the first step, a retry after a failed solve): ``"zero"``
+        (the model's roll-out with every slack 0, so the solve starts as infeasible as the
+        roll-out violates the soft rows) or ``"feasible"`` (each slack at its row's
+        shortfall on the roll-out: a feasible start of the soft problem). The multi-stage
+        tree keeps ``"zero"``.
     hessian
         ``"exact"`` Lagrangian Hessian (convexified by eigenvalue clipping in sqpmethod) or
         ``"gauss-newton"`` (the cost's constant Hessian; cheap but it ignores the curvature
@@ -383,6 +389,7 @@ class NMPCSettings(Strict):
     accept_tol: _upto(10.0, gt=True) = 2e-2
     rti_accept_tol: _upto(10.0, gt=True) = 5e-2
     multiplier_limit: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = 1e8
+    cold_slacks: Literal["zero", "feasible"] = "zero"
     hessian: Literal["exact", "euler", "gauss-newton"] = "euler"
     jit: bool = False
     weights: Weights = Weights()

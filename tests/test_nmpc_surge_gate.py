@@ -155,3 +155,15 @@ def test_close_hauled_relaxation_keeps_the_row_for_a_pinch_and_relaxes_a_lull(
     gate = np.ones((len(relaxed_ch.families), n + 1))
     assert relaxed_ch._gate_surge(lull, gate, lull_wind) == n + 1
     assert np.all(gate[surge] < 1.0)
+
+
+def test_the_pinch_rule_leaves_headings_inside_the_no_go_zone():
+    from sailnav.control.nmpc import _no_closer_than
+
+    beat, no_go = np.deg2rad(55.0), np.deg2rad(42.5)
+    psi = np.deg2rad([0.0, 17.0, -40.0, 50.0, -45.0, 70.0])
+    xs = np.zeros((psi.size, 8))
+    xs[:, 3] = psi
+    out = _no_closer_than(xs, np.tile(WIND, (psi.size, 1)), beat, no_go)
+    np.testing.assert_allclose(out[:, 3], [0.0, psi[1], psi[2], beat, -beat, psi[5]])
+    assert ConstraintSettings(surge_relax_at="pinch").tacking.enter_deg == 42.5

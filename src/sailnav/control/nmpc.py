@@ -249,16 +249,18 @@ def solver_options(settings: NMPCSettings, ocp: OCP, full: bool = False,
 
 
 
-def _no_closer_than(xs: np.ndarray, ws: np.ndarray, angle: float) -> np.ndarray:
+def _no_closer_than(xs: np.ndarray, ws: np.ndarray, angle: float,
+                    inside: float = 0.0) -> np.ndarray:
     """States ``xs`` (rows) turned no closer than ``angle`` to the wind ``ws``.
 
     A row whose heading lies closer than ``angle`` to the wind of its row of ``ws``
-    (``[V_tw, alpha_tw]``) is turned onto the course ``angle`` off it, on its own side (head
-    to wind: the positive side); the others are as they are.
+    (``[V_tw, alpha_tw]``), but not closer than ``inside``, is turned onto the course
+    ``angle`` off it, on its own side (head to wind: the positive side); the others are as
+    they are.
     """
     wind_from = ws[:, 1] + np.pi
     off = np.mod(xs[:, 3] - wind_from + np.pi, 2 * np.pi) - np.pi
-    pinched = np.abs(off) < angle
+    pinched = (np.abs(off) < angle) & (np.abs(off) >= inside)
     if not pinched.any():
         return xs
     out = xs.copy()
@@ -695,8 +697,9 @@ class NMPC:
             us = np.tile(self._u_prev, (n + 1, 1))
         ws = np.vstack([wind_h, wind_h[-1:]])
         c = self.settings.constraints
-        if c.surge_gate == "relaxed" and c.surge_relax_at == "close_hauled":
-            xs = _no_closer_than(xs, ws, np.deg2rad(c.tacking.beat_angle_deg))
+        if c.surge_gate == "relaxed" and c.surge_relax_at != "stage":
+            inside = np.deg2rad(c.tacking.enter_deg) if c.surge_relax_at == "pinch" else 0.0
+            xs = _no_closer_than(xs, ws, np.deg2rad(c.tacking.beat_angle_deg), inside)
         band = c.surge_gate_margin
         attainable = np.asarray(self._surge_gate(xs.T, us.T, ws.T)).ravel()
         off = attainable < -band

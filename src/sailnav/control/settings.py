@@ -219,7 +219,10 @@ class ConstraintSettings(Strict):
         to the wind than the beat angle (``tacking.beat_angle_deg``), onto the close-hauled
         course of its tack, so that a boat pinched in a wind it could sail in keeps the
         paper's row (bearing away restores its thrust) while a lull or too much speed,
-        which no course cures, still relaxes it.
+        which no course cures, still relaxes it. ``"pinch"``: as ``"close_hauled"``, but
+        a stage inside the no-go zone (closer to the wind than ``tacking.enter_deg``:
+        tacking, or in irons) is taken as it is, since no course near its heading cures it
+        either.
     surge_gate_margin
         How far (N) the thrust at the best sheet must fall short of the resistance before
         ``"attainable"`` switches a surge row off, or ``"relaxed"`` lowers it (by the
@@ -256,7 +259,7 @@ class ConstraintSettings(Strict):
     resistance: Literal["table", "cubic"] = "table"
     surge_form: Literal["applied", "available"] = "applied"
     surge_gate: Literal["always", "attainable", "relaxed"] = "always"
-    surge_relax_at: Literal["stage", "close_hauled"] = "stage"
+    surge_relax_at: Literal["stage", "close_hauled", "pinch"] = "stage"
     surge_gate_margin: _upto(1e5) = 0.0
     surge_sheets: Annotated[int, Field(ge=2, le=50)] = 8
     scales: dict[Family, _upto(1e6, gt=True)] = Field(default_factory=dict)

@@ -248,7 +248,6 @@ def solver_options(settings: NMPCSettings, ocp: OCP, full: bool = False,
     raise ValueError(f"unknown solver {st.solver!r}")  # unreachable: settings are validated
 
 
-
 def _no_closer_than(xs: np.ndarray, ws: np.ndarray, angle: float,
                     inside: float = 0.0) -> np.ndarray:
     """States ``xs`` (rows) turned no closer than ``angle`` to the wind ``ws``.
@@ -267,6 +266,7 @@ def _no_closer_than(xs: np.ndarray, ws: np.ndarray, angle: float,
     side = np.where(off >= 0.0, 1.0, -1.0)
     out[pinched, 3] = xs[pinched, 3] + (side * angle - off)[pinched]
     return out
+
 
 class NMPC:
     """Nonlinear MPC tracking a reference with the yacht model.

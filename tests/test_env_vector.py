@@ -295,12 +295,18 @@ def test_fast_limit_check_agrees_with_the_plants_limits():
 
 
 def test_the_batched_plants_screen_passes_only_boats_within_the_limits():
-    from sailnav.env.batch_plant import clear_of_limits
+    from sailnav.env.batch_plant import screen_thresholds
+    from sailnav.env.kernels import clear_of_limits_rows
     from sailnav.env.plant import within_limits
     from sailnav.sim.simulate import Limits
 
     lim = Limits(max_heel_deg=30.0)
-    screen = clear_of_limits(lim)
+    thr, thr2 = screen_thresholds(lim)
+
+    def screen(xs):
+        ok = np.empty(xs.shape[0], dtype=bool)
+        clear_of_limits_rows(np.ascontiguousarray(xs, dtype=float), thr, thr2, ok)
+        return ok
     rng = np.random.default_rng(1)
     xs = rng.normal(0.0, 1.0, (2000, 4, 8)) * [3000, 3000, 0.3, 3, 8, 8, 3, 3]
     xs[::37, 2, 5] = np.nan

@@ -25,6 +25,7 @@ from sailnav.control.settings import NMPCSettings, parse_nmpc_settings
 from sailnav.control.signs import SignSchedule
 from sailnav.control.tacking import TackPilot
 from sailnav.model.yacht import YachtModel
+from sailnav.wind.base import wrap_pi
 
 __all__ = ["ABORTED", "NMPC", "RETRY_KINDS", "SolveResult", "StatusFallback",
            "solver_options", "solver_stats"]
@@ -257,8 +258,7 @@ def _no_closer_than(xs: np.ndarray, ws: np.ndarray, angle: float,
     ``angle`` off it, on its own side (head to wind: the positive side); the others are as
     they are.
     """
-    wind_from = ws[:, 1] + np.pi
-    off = np.mod(xs[:, 3] - wind_from + np.pi, 2 * np.pi) - np.pi
+    off = wrap_pi(xs[:, 3] - ws[:, 1] - np.pi)  # the heading off the wind's origin
     pinched = (np.abs(off) < angle) & (np.abs(off) >= inside)
     if not pinched.any():
         return xs
@@ -329,9 +329,9 @@ class NMPC:
             self._surge_row = self.families.index("surge")
             self._surge_scale = margin_settings(c).scale("surge")
         self.ocp = self._build_problem(margin_fn)
-        self._g_fn: ca.Function | None = None
-        """The soft rows of the NLP as a function of ``(w, p)`` (built at the first cold
-        start that needs it, :meth:`_feasible_slacks`)."""
+        self._soft: tuple[np.ndarray, np.ndarray, ca.Function | None] | None = None
+        """The soft rows, their slacks' indices and the rows as a function of ``(w, p)``
+        (built at the first cold start that needs them, :meth:`_feasible_slacks`)."""
         plugin, opts = self._solver_options()
         library = None
         hess = None
@@ -565,13 +565,16 @@ class NMPC:
         """
         if self.settings.cold_slacks != "feasible":
             return w
-        rows, idx = self._soft_rows()
-        if rows.size == 0:
+        if self._soft is None:
+            rows, idx = self._soft_rows()
+            nlp = self.ocp.nlp
+            fn = (ca.Function("soft_rows", [nlp["x"], nlp["p"]], [nlp["g"][rows.tolist()]])
+                  if rows.size else None)
+            self._soft = (rows, idx, fn)
+        rows, idx, fn = self._soft
+        if fn is None:
             return w
-        if self._g_fn is None:
-            self._g_fn = ca.Function("soft_rows", [self.ocp.nlp["x"], self.ocp.nlp["p"]],
-                                     [self.ocp.nlp["g"][rows.tolist()]])
-        g = np.asarray(self._g_fn(w, p)).ravel()
+        g = np.asarray(fn(w, p)).ravel()
         if not np.all(np.isfinite(g)):
             return w
         w = w.copy()

@@ -6,15 +6,14 @@ same interval function (:func:`sailnav.env.plant.interval_function`, the model's
 ``casadi.Function.map`` and called through one buffer bound to NumPy arrays, so every boat
 is integrated by the same compiled code as the single environment's plant, bit for bit.
 The limits are checked for all boats at once: first a screen that can only pass boats
-clear of every limit (:func:`clear_of_limits`), then, for a boat it does not pass,
+clear of every limit (:func:`~sailnav.env.kernels.clear_of_limits_rows`, with the bounds of
+:func:`screen_thresholds`), then, for a boat it does not pass,
 :func:`sailnav.env.plant.within_limits` (the single plant's fast check), and for a boat
 that fails that, sub-step by sub-step as the single plant does. The screen is
 conservative, so the outcome is the single plant's whichever check decides.
 """
 
 from __future__ import annotations
-
-from typing import Any
 
 import numpy as np
 
@@ -23,7 +22,7 @@ from sailnav.env.plant import first_violation, interval_function, within_limits
 from sailnav.model.yacht import YachtModel
 from sailnav.sim.simulate import Limits, Status
 
-__all__ = ["BatchPlant", "clear_of_limits", "screen_thresholds"]
+__all__ = ["BatchPlant", "screen_thresholds"]
 
 _MARGIN = 1e-9
 """The screen's relative margin below each limit (far above rounding)."""
@@ -34,7 +33,11 @@ def screen_thresholds(limits: Limits) -> tuple[np.ndarray, np.ndarray]:
 
     Each limit of :meth:`sailnav.sim.simulate.Limits.check` lowered by the relative margin
     :data:`_MARGIN`; the rates and the heel in radians; a state without a limit bounded by
-    the largest finite float (an infinite or NaN state never passes).
+    the largest finite float (an infinite or NaN state never passes). The screen
+    (:func:`~sailnav.env.kernels.clear_of_limits_rows`) compares the speed and the distance
+    as the ``hypot`` of the maxima of their components, which bounds every sub-step's: a
+    boat that passes is within the limits by :func:`~sailnav.env.plant.within_limits` too;
+    one that does not may still be, and is checked by it.
     """
     big = np.finfo(float).max
     keep = 1.0 - _MARGIN
@@ -43,28 +46,6 @@ def screen_thresholds(limits: Limits) -> tuple[np.ndarray, np.ndarray]:
                     rate, rate])
     thr2 = np.array([limits.max_radius * keep, limits.max_speed * keep])
     return thr, thr2
-
-
-def clear_of_limits(limits: Limits) -> Any:
-    """A screen ``xs (n_boats, n_sub, 8) -> (n_boats,) bool`` passing only safe boats.
-
-    A boat passes when every sub-step's state is finite and, with a relative margin of
-    :data:`_MARGIN`, below every limit of :meth:`sailnav.sim.simulate.Limits.check`,
-    bounded from the per-boat maxima of ``|x|`` over the sub-steps (the rates and the heel
-    compared in radians, the speed and the distance as the ``hypot`` of the maxima of
-    their components, which bounds every sub-step's; :func:`screen_thresholds`). A boat
-    that passes is within the limits by :func:`~sailnav.env.plant.within_limits` too; one
-    that does not may still be, and is checked by it. One compiled loop over the boats
-    (:func:`~sailnav.env.kernels.clear_of_limits_rows`).
-    """
-    thr, thr2 = screen_thresholds(limits)
-
-    def screen(xs: np.ndarray) -> np.ndarray:
-        ok = np.empty(xs.shape[0], dtype=bool)
-        clear_of_limits_rows(np.ascontiguousarray(xs, dtype=float), thr, thr2, ok)
-        return ok
-
-    return screen
 
 
 class BatchPlant:
@@ -132,11 +113,6 @@ class BatchPlant:
             ``(i, status, message, t_stop)`` for those boats.
         """
         plant_arguments(x, u, forcing, k, last, self._arg)
-        return self._evaluate(x, k)
-
-    def _evaluate(self, x: np.ndarray, k: np.ndarray
-                  ) -> tuple[np.ndarray, list[tuple[int, Status, str, float]]]:
-        """The mapped call on the argument rows; the limits checked."""
         self._eval()
         xs = self._res
         x_next = xs[:, -1, :].copy()

@@ -62,11 +62,11 @@ def plant_arguments(x: np.ndarray, u: np.ndarray, forcing: np.ndarray, k: np.nda
 @njit(cache=True)
 def clear_of_limits_rows(xs: np.ndarray, thr: np.ndarray, thr2: np.ndarray,
                          ok: np.ndarray) -> bool:  # pragma: no cover  (compiled)
-    """:func:`sailnav.env.batch_plant.clear_of_limits`'s screen into ``ok``; whether all pass.
+    """The batched plant's screen of the limits into ``ok``; whether all pass.
 
     A boat passes when every sub-step's state is finite, the per-boat maxima of ``|x|``
     are within ``thr`` and the ``hypot`` of the maxima of ``(x, y)`` and ``(u, v)`` within
-    ``thr2``.
+    ``thr2`` (:func:`sailnav.env.batch_plant.screen_thresholds`).
     """
     n, n_sub, nx = xs.shape
     m = np.empty(nx)

@@ -167,3 +167,33 @@ def test_the_pinch_rule_leaves_headings_inside_the_no_go_zone():
     out = _no_closer_than(xs, np.tile(WIND, (psi.size, 1)), beat, no_go)
     np.testing.assert_allclose(out[:, 3], [0.0, psi[1], psi[2], beat, -beat, psi[5]])
     assert ConstraintSettings(surge_relax_at="pinch").tacking.enter_deg == 42.5
+
+
+@pytest.mark.parametrize("switch_at, stage_rows", [(1.0, 11), (4.0, 6), (10.0, 0)])
+def test_the_tack_rule_takes_the_stages_near_a_planned_switch_as_they_are(
+        model, switch_at, stage_rows):
+    from sailnav.control.base import ReferenceWindow
+
+    c = ConstraintSettings(surge_gate="relaxed", surge_relax_at="tack")
+    assert c.surge_relax_pad == 3.0
+    ctrl = NMPC(model, NMPCSettings(constraints=c, jit=False))
+    n = ctrl.horizon
+    assert n == 10 and ctrl.dt == pytest.approx(0.2)
+    ss = steady_state(model.smooth_variant, TWS, 45.0)
+    pinch = np.array([0, 0, ss["phi"], np.deg2rad(20.0), ss["u"], ss["v"], 0, 0])
+    ts = np.arange(0.0, 12.01, 0.2)
+    ref = ReferenceWindow(ts, np.zeros((ts.size, 4)),
+                          switching=np.isclose(ts, switch_at))
+    # Stage k (at 0.2 k s) is within 3 s of the switch: all 11 stages for a switch at 1 s,
+    # stages 5-10 (1.0-2.0 s) for one at 4 s, none for one at 10 s. Those are relaxed at
+    # their own heading (pinched: the best sheet falls short), the others are evaluated
+    # close-hauled (the row kept).
+    ctrl.reset()
+    gate = np.ones((len(ctrl.families), n + 1))
+    assert ctrl._gate_surge(pinch, gate, np.tile(WIND, (n, 1)), ref, 0.0) == stage_rows
+    surge = ctrl.families.index("surge")
+    assert np.all(gate[surge, n + 1 - stage_rows:] < 1.0)
+    assert np.all(gate[surge, :n + 1 - stage_rows] == 1.0)
+    # Without a window that marks switches the rule is the close-hauled one.
+    gate = np.ones((len(ctrl.families), n + 1))
+    assert ctrl._gate_surge(pinch, gate, np.tile(WIND, (n, 1))) == 0

@@ -658,7 +658,7 @@ class NMPC:
             sign = self.sign_schedule.signs(x, ref, wind_h, target, self._pred)
             gate, suspended = self.sign_schedule.gates(sign, reference, t)
             if self._surge_gate is not None:
-                n_gated = self._gate_surge(x, gate, wind_h)
+                n_gated = self._gate_surge(x, gate, wind_h, reference, t)
             p = self._parameters(z0, ref, wind_h, sign, gate)
             res = self._solve(z0, wind_h, p)
         except Exception as exc:  # a solver must never stop the closed loop
@@ -682,7 +682,8 @@ class NMPC:
         info.solve_time = time.perf_counter() - t0
         return u, info
 
-    def _gate_surge(self, x: np.ndarray, gate: np.ndarray, wind_h: np.ndarray) -> int:
+    def _gate_surge(self, x: np.ndarray, gate: np.ndarray, wind_h: np.ndarray,
+                    reference: object = None, t: float = 0.0) -> int:
         """Switch off or relax the surge rows where no sheet gives surge authority; how many.
 
         ``surge_gate = "attainable"`` switches them off, ``"relaxed"`` lowers them.
@@ -690,6 +691,8 @@ class NMPC:
         Stage ``k`` is judged at the previous plan's prediction for its time (the plan
         shifted one stage, its last state held; the measured state at stage 0), with that
         plan's inputs, or at the measured state and the last input without a plan.
+        ``reference`` and ``t`` (the step's window and time) mark the stages near a planned
+        switch (``surge_relax_at = "tack"``).
         """
         n = self.settings.horizon
         if self._pred is not None and self._plan_u is not None:
@@ -702,7 +705,12 @@ class NMPC:
         c = self.settings.constraints
         if c.surge_gate == "relaxed" and c.surge_relax_at != "stage":
             inside = np.deg2rad(c.tacking.enter_deg) if c.surge_relax_at == "pinch" else 0.0
-            xs = _no_closer_than(xs, ws, np.deg2rad(c.tacking.beat_angle_deg), inside)
+            turned = _no_closer_than(xs, ws, np.deg2rad(c.tacking.beat_angle_deg), inside)
+            if c.surge_relax_at == "tack" and hasattr(reference, "switching_near"):
+                turning = reference.switching_near(t + self.sign_schedule.times,
+                                                   c.surge_relax_pad)
+                turned = np.where(turning[:, None], xs, turned)
+            xs = turned
         band = c.surge_gate_margin
         attainable = np.asarray(self._surge_gate(xs.T, us.T, ws.T)).ravel()
         off = attainable < -band

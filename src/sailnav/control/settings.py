@@ -222,7 +222,16 @@ class ConstraintSettings(Strict):
         which no course cures, still relaxes it. ``"pinch"``: as ``"close_hauled"``, but
         a stage inside the no-go zone (closer to the wind than ``tacking.enter_deg``:
         tacking, or in irons) is taken as it is, since no course near its heading cures it
-        either.
+        either. ``"tack"``: as ``"close_hauled"``, but a stage within ``surge_relax_pad``
+        seconds of a planned tack or gybe of the reference (the controller's own included)
+        is taken as it is: the turn passes through the no-go zone on purpose, so no course
+        near its heading is the cure, while a pinch without a planned turn (a header) keeps
+        the close-hauled evaluation whatever its angle.
+    surge_relax_pad
+        ``surge_relax_at = "tack"``: the time (s) on either side of a planned switch within
+        which a stage is taken as it is. Default 3 s: a tack of the shipped yacht turns
+        through the no-go zone (+-42.5 deg) at about 14 deg/s, about 3 s on each side of
+        head to wind, and the rows are suspended only within ``tack_pad`` of it.
     surge_gate_margin
         How far (N) the thrust at the best sheet must fall short of the resistance before
         ``"attainable"`` switches a surge row off, or ``"relaxed"`` lowers it (by the
@@ -259,7 +268,8 @@ class ConstraintSettings(Strict):
     resistance: Literal["table", "cubic"] = "table"
     surge_form: Literal["applied", "available"] = "applied"
     surge_gate: Literal["always", "attainable", "relaxed"] = "always"
-    surge_relax_at: Literal["stage", "close_hauled", "pinch"] = "stage"
+    surge_relax_at: Literal["stage", "close_hauled", "pinch", "tack"] = "stage"
+    surge_relax_pad: _upto(60.0) = 3.0
     surge_gate_margin: _upto(1e5) = 0.0
     surge_sheets: Annotated[int, Field(ge=2, le=50)] = 8
     scales: dict[Family, _upto(1e6, gt=True)] = Field(default_factory=dict)

@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 
 from sailnav.control.base import RETRY_KINDS, ReferenceWindow, StepInfo
+from sailnav.control.buffered import BufferedSolver, buffered
 from sailnav.control.compile import compiled_function, compiled_library, compiled_nlpsol
 from sailnav.control.ocp import NU, NZ, OCP, build_ocp, stage_dynamics
 from sailnav.control.settings import NMPCSettings, parse_nmpc_settings
@@ -312,7 +313,7 @@ class NMPC:
             margin_fn = controllability_margins(self.prediction_model, c)
             self.families = enabled_families(c)
         self.margin_fn = margin_fn
-        self._margin_map = (margin_fn.map(self.settings.horizon + 1)
+        self._margin_map = (buffered(margin_fn.map(self.settings.horizon + 1))
                             if margin_fn is not None else None)
         self._surge_gate: ca.Function | None = None
         """``surge_gate = "attainable"`` or ``"relaxed"``: the surge margin at the best sheet,
@@ -325,7 +326,7 @@ class NMPC:
             gate_fn = surge_attainable(self.prediction_model, c).map(self.settings.horizon + 1)
             if self.settings.jit:
                 gate_fn, _ = compiled_function(gate_fn)
-            self._surge_gate = gate_fn
+            self._surge_gate = buffered(gate_fn)
             self._surge_row = self.families.index("surge")
             self._surge_scale = margin_settings(c).scale("surge")
         self.ocp = self._build_problem(margin_fn)
@@ -375,8 +376,10 @@ class NMPC:
                                    horizon_span=self.settings.dt * self.settings.horizon)
         self.dt = self.settings.dt
         n = self.settings.horizon
-        self._phi1 = stage_dynamics(self.prediction_model, self.dt, self.settings.rk4_steps)
-        self._phi = self._phi1.mapaccum(n)
+        phi1 = stage_dynamics(self.prediction_model, self.dt, self.settings.rk4_steps)
+        self._phi1 = buffered(phi1)
+        """One stage of the prediction, ``(z, u, w) -> z_next`` (the warm start's last one)."""
+        self._phi = phi1.mapaccum(n)
         self.reset()
 
     solver_name = "nmpc"
@@ -411,14 +414,15 @@ class NMPC:
             solver = StatusFallback(solver, self._make_solver(plugin, opts, self._library))
         return solver
 
-    def _make_solver(self, plugin: str, opts: dict, library: object) -> ca.Function:
+    def _make_solver(self, plugin: str, opts: dict, library: object) -> BufferedSolver:
+        """The ``nlpsol``, called through buffers (:class:`BufferedSolver`)."""
         name = self.solver_name
         if library is not None:
             solver, mode = compiled_nlpsol(name, plugin, self.ocp.nlp, opts, library=library)
             if mode.startswith("interpreted"):
                 self.build_mode = mode
-            return solver
-        return ca.nlpsol(name, plugin, self.ocp.nlp, {**opts, "expand": True})
+            return BufferedSolver(solver)
+        return BufferedSolver(ca.nlpsol(name, plugin, self.ocp.nlp, {**opts, "expand": True}))
 
     # ----------------------------------------------------------------- state
     def reset(self) -> None:
@@ -803,6 +807,7 @@ class NMPC:
             g = np.asarray(sol["g"]).ravel()
             lam_x = np.asarray(sol["lam_x"]).ravel()
             lam_g = np.asarray(sol["lam_g"]).ravel()
+            cost = float(np.asarray(sol["f"]).ravel()[0])
             status = _status_name(stats.get("return_status", "unknown"))
             iters += int(stats.get("iter_count", 0))
             # only the warm solve is tested as a real-time iterate; the others are full solves
@@ -811,7 +816,7 @@ class NMPC:
             if ok or solver is self._init_solver:
                 return SolveResult(ok=ok, status=status, iterations=iters, violation=viol,
                                    retry=retry, w=w, lam_x=lam_x, lam_g=lam_g,
-                                   cost=float(sol["f"]), shortfall=shortfall,
+                                   cost=cost, shortfall=shortfall,
                                    solver_time=t_solver)
             if (solver is self.solver and self._continue_solver is not None
                     and np.isfinite(viol) and np.all(np.isfinite(lam_x))

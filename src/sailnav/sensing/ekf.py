@@ -27,6 +27,7 @@ from collections import deque
 import casadi as ca
 import numpy as np
 
+from sailnav.control.buffered import BufferedFunction
 from sailnav.sensing.channel import Reading
 
 __all__ = ["CHANNEL_STATES", "PROCESS_SD", "R_FLOOR", "ExtendedKalmanFilter",
@@ -90,7 +91,7 @@ class ExtendedKalmanFilter:
     def __init__(self, model: object, dt: float, variances: np.ndarray, delays: int):
         self.dt = dt
         self.nu = int(model.nu)  # type: ignore[attr-defined]
-        self._step = prediction_function(model, dt)
+        self._step = BufferedFunction(prediction_function(model, dt))
         self.R = np.maximum(np.asarray(variances, float), R_FLOOR)
         self.Q = np.diag(PROCESS_SD**2 * dt)
         self._track: deque[tuple[int, np.ndarray]] = deque(maxlen=delays + 2)
@@ -129,9 +130,8 @@ class ExtendedKalmanFilter:
         u = np.zeros(self.nu)
         u_prev = np.asarray(u_prev, float).ravel()
         u[: min(self.nu, u_prev.size)] = u_prev[: self.nu]
-        xn, a = self._step(self._track[-1][1], u, np.asarray(wind, float))
-        x = np.asarray(xn).ravel()
-        a = np.asarray(a)
+        xn, a = self._step(self._track[-1][1], u, wind)
+        x = xn.ravel()
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(a))):
             # The prediction left the model's domain: start again from the readings.
             self.reset()

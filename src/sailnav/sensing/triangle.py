@@ -28,6 +28,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from sailnav.control.buffered import BufferedFunction
 from sailnav.model.yacht import YachtModel
 
 __all__ = ["WindTriangle", "at_sensor", "to_polar"]
@@ -64,19 +65,20 @@ class WindTriangle:
     def __init__(self, model: object):
         e = model.expr  # type: ignore[attr-defined]
         x, w = model.x, model.w  # type: ignore[attr-defined]
-        self._apparent = ca.Function("apparent_wind", [x, w],
-                                     [ca.vertcat(e["aw_speed"], e["aw_angle"])])
-        self._profile = ca.Function("wind_profile", [x], [e["wind_profile"]])
+        self._apparent = BufferedFunction(ca.Function(
+            "apparent_wind", [x, w], [ca.vertcat(e["aw_speed"], e["aw_angle"])]))
+        self._profile = BufferedFunction(ca.Function("wind_profile", [x],
+                                                     [e["wind_profile"]]))
         xs, ys, zs = model.boat.sail.position  # type: ignore[attr-defined]
         self.position = (float(xs), float(ys), float(zs))
 
     def apparent(self, x: np.ndarray, w: np.ndarray) -> np.ndarray:
         """The model's apparent wind ``[aw_speed, aw_angle]`` (m/s, rad) at state ``x``."""
-        return np.asarray(self._apparent(np.asarray(x, float), np.asarray(w, float))).ravel()
+        return self._apparent(x, w).ravel()
 
     def profile(self, x: np.ndarray) -> float:
         """The model's wind-profile factor ``k(phi)`` at the sensor."""
-        return float(self._profile(np.asarray(x, float)))
+        return float(self._profile(x)[0, 0])
 
     def true_wind_ned(self, x: np.ndarray, aw: np.ndarray) -> np.ndarray:
         """The true wind vector ``[V cos alpha, V sin alpha]`` (NED, m/s) from ``aw``.

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from sailnav.control.buffered import BufferedFunction
 from sailnav.model.yacht import YachtModel
 
 __all__ = ["Disturbance", "RK4Integrator", "WindSampler", "integrate_adaptive"]
@@ -44,13 +44,13 @@ class RK4Integrator:
             raise ValueError(f"internal step dt must be > 0, got {dt}")
         self.model = model
         self.dt = float(dt)
-        self._interval_functions: dict[int, ca.Function] = {}
+        self._interval_functions: dict[int, BufferedFunction] = {}
 
-    def _interval_function(self, n_sub: int) -> ca.Function:
+    def _interval_function(self, n_sub: int) -> BufferedFunction:
         f = self._interval_functions.get(n_sub)
         if f is None:
-            f = self._interval_functions[n_sub] = self.model.rk4.mapaccum("yacht_interval",
-                                                                          n_sub)
+            f = self._interval_functions[n_sub] = BufferedFunction(
+                self.model.rk4.mapaccum("yacht_interval", n_sub))
         return f
 
     def n_substeps(self, duration: float) -> int:
@@ -82,8 +82,9 @@ class RK4Integrator:
         d = np.asarray(dist(ts), dtype=float).reshape(n * 3, 4).T  # (4, 3n)
         f = self._interval_function(n)
         u = self.model.pad_inputs(u)
-        xs = f(x0, u, w, d, h)
-        return np.asarray(xs).T
+        # the mapped step takes the input of every sub-step: the held input n times
+        xs = f(x0, np.tile(u, n), w, d, h)
+        return xs.T
 
 
 def integrate_adaptive(model: YachtModel, x0: np.ndarray, u_of_interval: np.ndarray,

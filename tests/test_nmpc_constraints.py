@@ -36,7 +36,9 @@ def margins_along(prediction, plan_u, wind, sign):
 
 
 def test_aware_predictions_respect_the_margins_up_to_the_slack(slow_leg):
-    ctrl = NMPC(model(), {"constraints": {}})
+    # The paper's rows (the relaxed surge row asks less where no sheet suffices; its own
+    # known answers are in test_nmpc_surge_gate.py).
+    ctrl = NMPC(model(), {"constraints": {"surge_gate": "always"}})
     rec = closed_loop(ctrl, slow_leg, N_STEPS_S)
     assert ctrl.n_failed == 0
     for info in rec["info"]:

@@ -234,8 +234,9 @@ def test_a_point_astern_to_windward_is_reached_by_gybing_not_by_luffing(gybe):
     point = np.array([5.0, -10.0])
     leg.reference = ReferenceWindow(np.array([0.0, 60.0]),
                                     np.array([[*point, EAST, 0.0]] * 2))
-    ctrl = NMPC(model(), NMPCSettings(constraints=ConstraintSettings(gybe_turn_deg=gybe),
-                                      jit=False))
+    # The paper's surge row: the shorter way's luff is the behaviour the rule is checked on.
+    c = ConstraintSettings(gybe_turn_deg=gybe, surge_gate="always")
+    ctrl = NMPC(model(), NMPCSettings(constraints=c, jit=False))
     rec = closed_loop(ctrl, leg, 25.0)
     x = np.array(rec["x"])
     off_wind = np.abs(np.angle(np.exp(1j * x[:, 3])))  # the wind comes from psi = 0

@@ -65,7 +65,7 @@ def test_gate_switches_only_the_surge_rows(controller, model):
 
 @pytest.fixture(scope="module")
 def relaxed(model):
-    c = ConstraintSettings(surge_gate="relaxed")
+    c = ConstraintSettings(surge_gate="relaxed", surge_relax_at="stage")
     return NMPC(model, NMPCSettings(constraints=c, jit=False))
 
 
@@ -109,8 +109,10 @@ def test_relaxed_rows_are_the_paper_rows_where_a_sheet_suffices(relaxed, model):
     assert np.all(gate == 1.0)
 
 
-def test_the_paper_form_is_the_default():
-    assert ConstraintSettings().surge_gate == "always"
+def test_the_default_relaxes_the_row_and_the_paper_form_is_an_option():
+    c = ConstraintSettings()
+    assert (c.surge_gate, c.surge_relax_at, c.surge_relax_pad) == ("relaxed", "tack", 3.0)
+    assert ConstraintSettings(surge_gate="always").surge_gate == "always"
     with pytest.raises(ValueError, match="surge_gate"):
         ConstraintSettings(surge_gate="never")
 

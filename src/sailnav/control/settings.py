@@ -195,7 +195,8 @@ class ConstraintSettings(Strict):
         thrust at the best sheet exceeds it: the boat can still accelerate, whatever it
         applies now; :meth:`sailnav.analysis.margins.Margins.available_thrust`).
     surge_gate
-        When the surge rows apply. ``"always"`` (the paper's). ``"attainable"``: only at the
+        When the surge rows apply. ``"always"``: the paper's row at every stage.
+        ``"attainable"``: only at the
         stages where the boat can still meet them, i.e. where the thrust at the best sheet
         exceeds the resistance at the stage's predicted state and wind (the ``available``
         form evaluated outside the solver, over the previous plan's predictions; at the
@@ -212,9 +213,12 @@ class ConstraintSettings(Strict):
         rather than switching the row on and off. It is carried by a fractional gate
         ``1 / (1 + d)``, ``d`` the shortfall in the row's scale: the gated row ``gate g +
         1 - gate >= 0`` is exactly ``g >= -d`` (its slack is weighted by the gate).
-        Gated or relaxed rows are counted in ``info.extra["surge_gated"]``.
+        Gated or relaxed rows are counted in ``info.extra["surge_gated"]``. Default
+        ``"relaxed"`` (with ``surge_relax_at = "tack"``), chosen on the robustness matrix
+        at 20 paired seeds (``docs/tuning.md``); the paper's form is ``"always"``.
     surge_relax_at
-        Where ``"relaxed"`` takes the thrust at the best sheet. ``"stage"``: at the stage's
+        Where ``"relaxed"`` takes the thrust at the best sheet (default ``"tack"``).
+        ``"stage"``: at the stage's
         predicted state. ``"close_hauled"``: at that state turned, where it points closer
         to the wind than the beat angle (``tacking.beat_angle_deg``), onto the close-hauled
         course of its tack, so that a boat pinched in a wind it could sail in keeps the
@@ -267,8 +271,8 @@ class ConstraintSettings(Strict):
     slack_l2: _upto(1e8) = 10.0
     resistance: Literal["table", "cubic"] = "table"
     surge_form: Literal["applied", "available"] = "applied"
-    surge_gate: Literal["always", "attainable", "relaxed"] = "always"
-    surge_relax_at: Literal["stage", "close_hauled", "pinch", "tack"] = "stage"
+    surge_gate: Literal["always", "attainable", "relaxed"] = "relaxed"
+    surge_relax_at: Literal["stage", "close_hauled", "pinch", "tack"] = "tack"
     surge_relax_pad: _upto(60.0) = 3.0
     surge_gate_margin: _upto(1e5) = 0.0
     surge_sheets: Annotated[int, Field(ge=2, le=50)] = 8

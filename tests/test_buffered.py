@@ -128,3 +128,25 @@ def test_a_failed_solve_does_not_raise_and_the_next_call_counts_alone():
         assert bst["n_call_nlp_hess_l"] == ps["n_call_nlp_hess_l"]
     with pytest.raises(TypeError, match="unknown arguments"):
         bs(x0=[0.0, 0.0], q=1.0)
+
+
+def test_counters_after_a_call_whose_stats_raised_are_left_out():
+    """A call whose stats raise (no status set yet) leaves the next call's totals unknown."""
+    bs = BufferedSolver(_solver(3))
+    kw = {"x0": [0.5, 0.5], "p": 1.0, "lbg": -10.0, "ubg": 10.0}
+    real = bs._f.stats
+
+    def no_status():
+        raise RuntimeError("return_status not set")
+
+    bs._f.stats = no_status
+    bs(**kw)
+    with pytest.raises(RuntimeError, match="return_status"):
+        bs.stats()
+    bs._f.stats = real
+    bs(**kw)
+    st = bs.stats()
+    assert st["return_status"] == "Maximum_Iterations_Exceeded"
+    assert not any(k.startswith("n_call_") for k in st)  # two calls' totals: left out
+    bs(**kw)
+    assert bs.stats()["n_call_nlp_hess_l"] == 3  # per call again

@@ -111,7 +111,7 @@ class StatusFallback:
     ``stats()`` here are the statistics of the solver that ran last.
     """
 
-    def __init__(self, first: ca.Function, second: ca.Function):
+    def __init__(self, first: BufferedSolver, second: BufferedSolver):
         self.first, self.second = first, second
         self._last = first
 
@@ -352,7 +352,7 @@ class NMPC:
         # A cold start (the first step, a retry) gets a larger iteration cap; the real-time
         # iteration starts (and restarts after a failure) from a full solve.
         self._init_solver = self._full_solver(cold=True, regularised=self.regularised_cold)
-        self._continue_solver: ca.Function | StatusFallback | None = None
+        self._continue_solver: BufferedSolver | StatusFallback | None = None
         """The continuation of a warm-started solve whose iterate is not applied
         (``settings.continue_iterations``; ``None``: off). A warm solve that aborted (its
         eigen-clip convexification failing at the first iterate) aborts again from the same
@@ -399,7 +399,7 @@ class NMPC:
         return solver_options(self.settings, self.ocp, full=full, cold=cold, cap=cap)
 
     def _full_solver(self, cold: bool = False, cap: int | None = None,
-                     regularised: bool = False) -> ca.Function | StatusFallback:
+                     regularised: bool = False) -> BufferedSolver | StatusFallback:
         """A full solve's ``nlpsol`` (cold cap, or ``cap``) on the built library and Hessian.
 
         ``regularised``: wrapped in a :class:`StatusFallback` that repeats an aborted solve

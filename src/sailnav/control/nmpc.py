@@ -807,7 +807,6 @@ class NMPC:
             g = np.asarray(sol["g"]).ravel()
             lam_x = np.asarray(sol["lam_x"]).ravel()
             lam_g = np.asarray(sol["lam_g"]).ravel()
-            cost = float(np.asarray(sol["f"]).ravel()[0])
             status = _status_name(stats.get("return_status", "unknown"))
             iters += int(stats.get("iter_count", 0))
             # only the warm solve is tested as a real-time iterate; the others are full solves
@@ -816,7 +815,8 @@ class NMPC:
             if ok or solver is self._init_solver:
                 return SolveResult(ok=ok, status=status, iterations=iters, violation=viol,
                                    retry=retry, w=w, lam_x=lam_x, lam_g=lam_g,
-                                   cost=cost, shortfall=shortfall,
+                                   cost=float(np.asarray(sol["f"]).ravel()[0]),
+                                   shortfall=shortfall,
                                    solver_time=t_solver)
             if (solver is self.solver and self._continue_solver is not None
                     and np.isfinite(viol) and np.all(np.isfinite(lam_x))

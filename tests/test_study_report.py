@@ -12,7 +12,7 @@ import pytest
 
 from sailnav.study import study as study_mod
 from sailnav.study.spec import load_study
-from sailnav.study.stats import paired_difference, wilson_interval
+from sailnav.study.stats import paired_difference, paired_ratio, wilson_interval
 from sailnav.study.study import gather
 
 DATA = Path(__file__).parent / "data"
@@ -54,6 +54,31 @@ def test_paired_bootstrap_interval_covers_the_true_mean_difference():
     assert d["mean_hi"] - d["mean_lo"] < 1.5
 
 
+def test_paired_ratio_known_values_and_coverage():
+    # a exactly 5 % above b on every seed: the ratio and both ends of its interval are 5 %
+    b = np.linspace(40.0, 80.0, 25)
+    r = paired_ratio(1.05 * b, b, seed=0, label="exact")
+    assert r["n"] == 25
+    assert r["rel"] == pytest.approx(0.05, abs=1e-12)
+    assert r["rel_lo"] == pytest.approx(0.05, abs=1e-12)
+    assert r["rel_hi"] == pytest.approx(0.05, abs=1e-12)
+    # pairs with a NaN on either side are dropped; one pair has no interval; mean(b) = 0
+    r = paired_ratio([np.nan, 2.0, 3.0], [1.0, 1.0, np.nan], seed=0, label="one")
+    assert r["n"] == 1 and r["rel"] == pytest.approx(1.0) and math.isnan(r["rel_lo"])
+    assert math.isnan(paired_ratio([1.0, 2.0], [0.0, 0.0], seed=0, label="zero")["rel"])
+    # coverage of the ratio of means: a = (1 + q) * base + noise, b = base + noise
+    rng = np.random.default_rng(11)
+    q, hits, n_rep = 0.04, 0, 300
+    for i in range(n_rep):
+        base = rng.normal(60.0, 8.0, size=40)
+        a = (1 + q) * base + rng.normal(0.0, 1.5, size=40)
+        bb = base + rng.normal(0.0, 1.5, size=40)
+        # the true ratio of the population means is 1 + q
+        rr = paired_ratio(a, bb, seed=0, label=f"cov{i}", n_boot=1000)
+        hits += rr["rel_lo"] <= q <= rr["rel_hi"]
+    assert hits / n_rep >= 0.88, hits / n_rep
+
+
 # ------------------------------------------------------------------ the report
 def _fake_study(tmp_path: Path):
     text = f"""
@@ -93,7 +118,9 @@ def _records(st, tmp_path: Path, write: bool = False):
                    "arrival_time": (40.0 if good else 50.0) + rng.random() if arrived
                    else float("nan"),
                    "min_distance": (1.0 if good else 6.0) + rng.random(),
-                   "final_distance": 5.0, "time_low_controllability": 0.0,
+                   "final_distance": 5.0, "time_low_controllability": 0.75,
+                   "time_low_controllability_stalled": 0.25,
+                   "time_low_controllability_sailing": 0.5,
                    "fallbacks": float(rng.integers(0, 2))}
         rec = {**study_mod._base_record(t), "status": "arrived" if arrived else "completed",
                "message": "", "error": "", "metrics": metrics, "events": {},
@@ -153,6 +180,18 @@ def test_report_files(tmp_path):
     assert row.n == 12 and 0 <= row.arrived <= 12
     assert (row.arrival_lo, row.arrival_hi) == pytest.approx(
         wilson_interval(int(row.arrived), 12))
+    # time to arrival in per cent of the other's: good arrives at 40-41 s, bad at 50-51 s
+    paired = pd.read_csv(files["paired"])
+    t = paired[(paired.cell == "w2") & (paired.metric == "arrival_time")].iloc[0]
+    assert -0.22 < t.rel < -0.18 and t.rel_lo <= t.rel <= t.rel_hi
+    assert paired[paired.metric != "arrival_time"].rel.isna().all()
+    tb = next(c for c in rec["paired"] if c["metric"] == "arrival_time")
+    # from bad's side: mean(bad) / mean(good) - 1 = 1 / (1 + rel) - 1, the ends swapped
+    assert tb["rel"] == pytest.approx(1 / (1 + t.rel) - 1, rel=1e-9)
+    assert tb["rel_lo"] == pytest.approx(1 / (1 + t.rel_hi) - 1, rel=1e-9)
+    assert {"time_low_controllability_stalled", "time_low_controllability_sailing"} <= set(
+        paired.metric)
+    assert row.zone_stalled_mean == pytest.approx(0.25) and row.zone_sailing_mean == 0.5
     md = files["markdown"].read_text()
     assert "| w1 | good - bad | good* |" in md
     assert "## Arrival rate per factor level" in md

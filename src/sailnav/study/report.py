@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from sailnav.io import atomic_path, atomic_write_text, dumps_json
-from sailnav.study.stats import paired_difference, wilson_interval
+from sailnav.study.stats import paired_difference, paired_ratio, wilson_interval
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -55,6 +55,10 @@ REPORT_METRICS: dict[str, tuple[str, str, str]] = {
     "arrival_time": ("lower", "s", "time to arrival (runs that arrived)"),
     "min_distance": ("lower", "m", "closest approach"),
     "time_low_controllability": ("lower", "s", "time with |AWA| < 30 deg"),
+    "time_low_controllability_stalled": ("lower", "s",
+                                         "zone time stalled (surge speed below the floor)"),
+    "time_low_controllability_sailing": ("lower", "s",
+                                         "zone time sailing (surge speed above the floor)"),
     "fallbacks": ("lower", "", "solver fallbacks"),
 }
 """Metrics of the report: which direction is better, unit, description."""
@@ -83,6 +87,11 @@ def _median(values: np.ndarray) -> float:
     return float(np.median(v)) if v.size else float("nan")
 
 
+def _mean(values: np.ndarray) -> float:
+    v = values[np.isfinite(values)]
+    return float(v.mean()) if v.size else float("nan")
+
+
 def cell_table(res: StudyResult) -> pd.DataFrame:
     """One row per (cell, controller): runs, arrivals, arrival rate [Wilson CI], medians.
 
@@ -90,7 +99,8 @@ def cell_table(res: StudyResult) -> pd.DataFrame:
     ``timed_out``); ``arrived``: runs that reached the goal (every mark of a mission);
     ``arrival_rate`` = arrived / n with its Wilson interval; ``arrival_time_median`` over the
     runs that arrived; ``min_distance_median``, ``zone_time_median``
-    (``time_low_controllability``) and ``fallbacks_mean`` over the ``n`` runs;
+    (``time_low_controllability``), ``zone_stalled_mean`` and ``zone_sailing_mean`` (its
+    stalled and sailing parts, means) and ``fallbacks_mean`` over the ``n`` runs;
     ``failed``: capsized, diverged, raised or timed out.
     """
     import pandas as pd
@@ -121,6 +131,10 @@ def cell_table(res: StudyResult) -> pd.DataFrame:
                    "min_distance_median": _median(res.metric(s, c, "min_distance")),
                    "zone_time_median": _median(res.metric(s, c,
                                                            "time_low_controllability")),
+                   "zone_stalled_mean": _mean(res.metric(
+                       s, c, "time_low_controllability_stalled")),
+                   "zone_sailing_mean": _mean(res.metric(
+                       s, c, "time_low_controllability_sailing")),
                    "fallbacks_mean": float(fb.mean()) if fb.size else float("nan"),
                    "failed": int(sum(st in _FAIL for st in status))}
             rows.append(row)
@@ -134,7 +148,9 @@ def paired_cells(res: StudyResult, metrics: Sequence[str] = tuple(REPORT_METRICS
     Pairs are the seeds both controllers ran with finite values (for ``arrival_time``: the
     seeds on which both arrived). ``better``: the controller the mean difference favours
     (``"tie"`` at 0, empty without pairs); ``excludes_zero``: the interval of the mean lies
-    on one side of 0.
+    on one side of 0. ``rel``, ``rel_lo``, ``rel_hi`` (``arrival_time`` only, NaN
+    otherwise): ``mean(a) / mean(b) - 1`` over the same pairs with its bootstrap interval
+    (:func:`~sailnav.study.stats.paired_ratio`), for targets stated in per cent of ``b``.
     """
     import pandas as pd
 
@@ -159,11 +175,17 @@ def paired_cells(res: StudyResult, metrics: Sequence[str] = tuple(REPORT_METRICS
                 else:
                     better = a if (mean > 0) == higher else b
                 excl = bool(np.isfinite(lo) and np.isfinite(hi) and (lo > 0 or hi < 0))
+                rel = {"rel": float("nan"), "rel_lo": float("nan"), "rel_hi": float("nan")}
+                if m == "arrival_time":
+                    r = paired_ratio(va, vb, seed=st["seed"], n_boot=st["bootstrap"],
+                                     label=f"report/{s}/{a}-{b}/{m}",
+                                     confidence=st["confidence"])
+                    rel = {k: r[k] for k in rel}
                 rows.append({"cell": s, "a": a, "b": b, "metric": m, "n": d["n"],
                              "mean": mean, "lo": lo, "hi": hi, "median": d["median"],
-                             "better": better, "excludes_zero": excl})
+                             "better": better, "excludes_zero": excl, **rel})
     cols = ["cell", "a", "b", "metric", "n", "mean", "lo", "hi", "median", "better",
-            "excludes_zero"]
+            "excludes_zero", "rel", "rel_lo", "rel_hi"]
     return pd.DataFrame(rows, columns=cols)
 
 
@@ -226,18 +248,26 @@ def _rate(r: Any) -> str:
 
 def _cell_rows(cells: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
     head = ["cell", "controller", "arrived [95 % CI]", "t arrival (s)", "closest (m)",
-            "zone (s)", "fallbacks", "failed"]
+            "zone (s)", "zone stalled / sailing (s, means)", "fallbacks", "failed"]
     body = [[r.cell, r.controller, _rate(r), _f(r.arrival_time_median),
-             _f(r.min_distance_median, 2), _f(r.zone_time_median), _f(r.fallbacks_mean, 2),
-             str(r.failed)] for r in cells.itertuples()]
+             _f(r.min_distance_median, 2), _f(r.zone_time_median),
+             f"{_f(r.zone_stalled_mean)} / {_f(r.zone_sailing_mean)}",
+             _f(r.fallbacks_mean, 2), str(r.failed)] for r in cells.itertuples()]
     return head, body
 
 
+def _relative(r: Any) -> str:
+    if not np.isfinite(r.rel):
+        return ""
+    return f"{100 * r.rel:+.1f} % [{_f(100 * r.rel_lo)}, {_f(100 * r.rel_hi)}]"
+
+
 def _paired_rows(paired: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
-    head = ["cell", "a - b", "metric", "n", "mean [95 % CI]", "better", "CI excludes 0"]
+    head = ["cell", "a - b", "metric", "n", "mean [95 % CI]", "better", "CI excludes 0",
+            "a / b - 1 [95 % CI]"]
     body = [[r.cell, f"{r.a} - {r.b}", r.metric, str(r.n),
              f"{_f(r.mean, nd)} [{_f(r.lo, nd)}, {_f(r.hi, nd)}]",
-             r.better or "-", "yes" if r.excludes_zero else "no"]
+             r.better or "-", "yes" if r.excludes_zero else "no", _relative(r)]
             for r in paired.itertuples()
             for nd in [3 if r.metric == "arrived" else 2]]
     return head, body
@@ -468,10 +498,16 @@ def json_summary(res: StudyResult, cells: pd.DataFrame | None = None,
                 continue
             sign = 1.0 if p["a"] == r["controller"] else -1.0
             lo, hi = sign * p["lo"], sign * p["hi"]
-            comps.append({"other": p["b"] if sign > 0 else p["a"], "metric": p["metric"],
-                          "n": int(p["n"]), "mean": sign * p["mean"],
-                          "lo": min(lo, hi), "hi": max(lo, hi), "better": p["better"],
-                          "excludes_zero": bool(p["excludes_zero"])})
+            comp = {"other": p["b"] if sign > 0 else p["a"], "metric": p["metric"],
+                    "n": int(p["n"]), "mean": sign * p["mean"],
+                    "lo": min(lo, hi), "hi": max(lo, hi), "better": p["better"],
+                    "excludes_zero": bool(p["excludes_zero"])}
+            if np.isfinite(p["rel"]):
+                # from the other side: mean(b) / mean(a) - 1 (the interval's ends swap)
+                inv = (lambda q: q) if sign > 0 else (lambda q: 1.0 / (1.0 + q) - 1.0)
+                ends = sorted(inv(p[k]) for k in ("rel_lo", "rel_hi"))
+                comp.update(rel=inv(p["rel"]), rel_lo=ends[0], rel_hi=ends[1])
+            comps.append(comp)
         rec["paired"] = comps
         records.append(rec)
     doc = {"study": spec["name"], "confidence": spec["statistics"]["confidence"],

@@ -176,8 +176,9 @@ class MatrixLevel(Strict):
 RESERVED_AXIS_NAMES = ("cell", "controller", "scenario", "kind", "seed", "seed_index", "run",
                        "runs", "n", "arrived", "arrival_rate", "arrival_lo", "arrival_hi",
                        "arrival_time_median", "min_distance_median", "zone_time_median",
-                       "fallbacks_mean", "failed", "axis", "level", "metric", "factors",
-                       "paired")
+                       "zone_stalled_mean", "zone_sailing_mean", "fallbacks_mean", "failed",
+                       "axis", "level", "metric", "factors", "paired", "rel", "rel_lo",
+                       "rel_hi")
 """Names an axis may not take (they are columns of the report's tables)."""
 
 

@@ -25,6 +25,7 @@ __all__ = [
     "describe",
     "label_rng",
     "paired_difference",
+    "paired_ratio",
     "wilson_interval",
 ]
 
@@ -139,6 +140,45 @@ def paired_difference(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.n
     out.update(mean=float(d.mean()), mean_lo=m_lo, mean_hi=m_hi, median=float(np.median(d)),
                median_lo=d_lo, median_hi=d_hi,
                frac_a_lower=float((np.sum(d < 0) + 0.5 * np.sum(d == 0)) / d.size))
+    return out
+
+
+def paired_ratio(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, *,
+                 seed: int, label: str, n_boot: int = 2000,
+                 confidence: float = 0.95) -> dict[str, float]:
+    """The relative difference of means ``mean(a) / mean(b) - 1`` over the finite pairs.
+
+    The interval resamples the pairs (seeds) together, so the numerator and the denominator
+    of each resample come from the same seeds. For a target such as "within 5 % of the
+    baseline's time": ``rel_hi <= 0.05`` holds it with the interval, ``rel <= 0.05`` on
+    average.
+
+    Returns
+    -------
+    dict
+        ``n``, ``rel``, ``rel_lo``, ``rel_hi`` (NaN without pairs, or where ``mean(b)`` is
+        0; the interval NaN for fewer than 2 pairs).
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    ok = np.isfinite(a) & np.isfinite(b)
+    va, vb = a[ok], b[ok]
+    out: dict[str, float] = {"n": int(va.size), "rel": float("nan"),
+                             "rel_lo": float("nan"), "rel_hi": float("nan")}
+    if va.size == 0 or vb.mean() == 0:
+        return out
+    out["rel"] = float(va.mean() / vb.mean() - 1.0)
+    if va.size < 2:
+        return out
+    rng = label_rng(seed, label + "/ratio")
+    idx = rng.integers(0, va.size, size=(int(n_boot), va.size))
+    num, den = va[idx].mean(axis=1), vb[idx].mean(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = num / den - 1.0
+    r = r[np.isfinite(r)]
+    if r.size:
+        q = (1.0 - confidence) / 2.0
+        out["rel_lo"], out["rel_hi"] = (float(v) for v in np.quantile(r, [q, 1.0 - q]))
     return out
 
 

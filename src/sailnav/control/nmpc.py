@@ -24,7 +24,7 @@ from sailnav.control.compile import compiled_function, compiled_library, compile
 from sailnav.control.ocp import NU, NZ, OCP, build_ocp, stage_dynamics
 from sailnav.control.settings import NMPCSettings, parse_nmpc_settings
 from sailnav.control.signs import SignSchedule
-from sailnav.control.tacking import TackPilot
+from sailnav.control.tacking import TackEvent, TackPilot
 from sailnav.model.yacht import YachtModel
 from sailnav.wind.base import wrap_pi
 
@@ -289,9 +289,10 @@ class NMPC:
 
     Attributes
     ----------
-    n_steps, n_failed, n_multiplier_resets
-        Steps taken, solves that failed (fallback applied) and applied solves whose
-        multipliers were not carried on (``settings.multiplier_limit``) since the last reset.
+    n_steps, n_failed, n_multiplier_resets, n_turn_choices
+        Steps taken, solves that failed (fallback applied), applied solves whose
+        multipliers were not carried on (``settings.multiplier_limit``) and turns chosen
+        the other way (``constraints.turn_choice = "cheaper"``) since the last reset.
     build_mode
         ``"interpreted"``, ``"compiled"``, ``"compiled (cached)"`` or why compilation was
         not used.
@@ -438,6 +439,8 @@ class NMPC:
         self.n_steps = 0
         self.n_failed = 0
         self.n_multiplier_resets = 0
+        self.n_turn_choices = 0
+        self._turn_held_until = -np.inf
         self.sign_schedule.reset()
         if self.pilot is not None:
             self.pilot.reset()
@@ -643,6 +646,7 @@ class NMPC:
         t0 = time.perf_counter()
         sign = np.ones((2, st.horizon + 1))
         gate, suspended = None, False
+        turn_event = None
         n_gated = 0
         wind_h = x_meas = ref_meas = None
         try:
@@ -665,6 +669,10 @@ class NMPC:
                 n_gated = self._gate_surge(x, gate, wind_h, reference, t)
             p = self._parameters(z0, ref, wind_h, sign, gate)
             res = self._solve(z0, wind_h, p)
+            if res.ok and self._turn_choice:
+                other = self._other_turn(res, z0, ref, wind_h, sign, gate, reference, t)
+                if other is not None:
+                    res, sign, gate, turn_event = other
         except Exception as exc:  # a solver must never stop the closed loop
             res = SolveResult.failed(f"exception: {exc}")
         info = StepInfo(status=res.status, success=res.ok, iterations=res.iterations)
@@ -676,6 +684,9 @@ class NMPC:
         if self.pilot is not None:
             info.extra["tack_event"] = self.pilot.last_event
             info.extra["beating"] = self.pilot.active
+        if turn_event is not None and res.ok:
+            # the pilot decides at most one thing a step; a turn choice is reported after it
+            info.extra["turn_event"] = turn_event
         if res.ok:
             u = self._adopt(res, info, sign, gate, wind_h)
         else:
@@ -685,6 +696,71 @@ class NMPC:
         self._u_prev = u
         info.solve_time = time.perf_counter() - t0
         return u, info
+
+    @property
+    def _turn_choice(self) -> bool:
+        c = self.settings.constraints
+        return (c is not None and c.turn_choice == "cheaper" and self.sign_schedule.receding
+                and "yaw_rate" in self.families)
+
+    def _other_turn(self, res: SolveResult, z0: np.ndarray, ref: np.ndarray,
+                    wind_h: np.ndarray, sign: np.ndarray, gate: np.ndarray,
+                    reference: object, t: float
+                    ) -> tuple[SolveResult, np.ndarray, np.ndarray, TackEvent] | None:
+        """The horizon solved turning the other way, where that is cheaper; else ``None``.
+
+        Tried only from a warm start, outside a held choice, when a yaw-rate row of stages
+        1..N binds (``constraints.turn_choice``). One capped warm solve, no retries: a
+        failed or dearer try changes nothing.
+        """
+        c = self.settings.constraints
+        if self._w is None or t < self._turn_held_until - 1e-9:
+            return None
+        ocp = self.ocp
+        j = self.families.index("yaw_rate")
+        n = self.settings.horizon
+        rows = [int(ocp.margin_rows[k][j]) for k in range(1, n + 1) if gate[j, k] > 0]
+        if not rows or np.abs(res.lam_g[rows]).max() < c.turn_choice_multiplier:
+            return None
+        other = sign.copy()
+        other[1, 1:] = -sign[1, 1]
+        gate2, _ = self.sign_schedule.gates(other, reference, t)
+        if self._surge_gate is not None:
+            gate2[self._surge_row] = gate[self._surge_row]
+        p2 = self._parameters(z0, ref, wind_h, other, gate2)
+        w0, lam_x0, lam_g0 = self._warm_start(z0, wind_h)
+        self._last_solver = self.solver
+        t0 = time.perf_counter()
+        sol = self.solver(x0=w0, p=p2, lbx=ocp.lbx, ubx=ocp.ubx, lbg=ocp.lbg, ubg=ocp.ubg,
+                          lam_x0=lam_x0, lam_g0=lam_g0)
+        dt_solve = time.perf_counter() - t0
+        stats = self._stats()
+        w = np.asarray(sol["x"]).ravel()
+        g = np.asarray(sol["g"]).ravel()
+        status = _status_name(stats.get("return_status", "unknown"))
+        ok, viol, shortfall = self._acceptable(stats, status, w, g, warm=True)
+        cost = float(np.asarray(sol["f"]).ravel()[0])
+        if not (ok and np.isfinite(cost) and cost < res.cost - c.turn_choice_gain
+                * abs(res.cost)):
+            # the try's time and iterations count in the step's
+            res.__dict__.update(solver_time=res.solver_time + dt_solve,
+                                iterations=res.iterations + int(stats.get("iter_count", 0)))
+            return None
+        hold = int(round(c.turn_choice_dwell / self.settings.dt))
+        self.sign_schedule.adopt(other, hold_steps=hold)
+        self._turn_held_until = t + c.turn_choice_dwell
+        self.n_turn_choices += 1
+        side = int(other[1, 1])
+        event = TackEvent(t=float(t), kind="turn", side=side,
+                          detail=f"turn to {'starboard' if side > 0 else 'port'}: cost "
+                                 f"{cost:.1f} against {res.cost:.1f}")
+        new = SolveResult(ok=True, status=status,
+                          iterations=res.iterations + int(stats.get("iter_count", 0)),
+                          violation=viol, retry=res.retry, w=w,
+                          lam_x=np.asarray(sol["lam_x"]).ravel(),
+                          lam_g=np.asarray(sol["lam_g"]).ravel(), cost=cost,
+                          shortfall=shortfall, solver_time=res.solver_time + dt_solve)
+        return new, other, gate2, event
 
     def _gate_surge(self, x: np.ndarray, gate: np.ndarray, wind_h: np.ndarray,
                     reference: object = None, t: float = 0.0) -> int:

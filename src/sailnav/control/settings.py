@@ -173,6 +173,17 @@ class ConstraintSettings(Strict):
         round again for a missed approach) luffs into the no-go zone and stalls there; a
         tack is the reference's or the tack pilot's decision, with the rows suspended.
         ``None`` (default): always the shorter way.
+    turn_choice
+        Which way the sign-locked yaw-rate rows let the boat turn. ``"schedule"`` (default):
+        the receding rule's sign. ``"cheaper"``: the paper's ``|r| >= eps_r`` is two convex
+        pieces, and where the schedule's piece binds (a yaw-rate row of stages 1..N has a
+        multiplier above ``turn_choice_multiplier``: the solution sits at the floor and
+        wants to turn the other way) the warm-started horizon is solved again with the
+        other sign at every stage from 1; the other way is applied when its cost is lower by
+        the fraction ``turn_choice_gain``, and then held for ``turn_choice_dwell`` seconds
+        (no second choice meanwhile). A choice is reported as a ``turn_choice`` event.
+    turn_choice_gain, turn_choice_dwell, turn_choice_multiplier
+        See ``turn_choice``.
     during_tack
         ``"suspend"`` (default): the margin rows are off at the nodes within ``tack_pad``
         seconds of a planned tack switch of the reference (the planner's deliberate passage
@@ -264,6 +275,10 @@ class ConstraintSettings(Strict):
     sign_lookahead: _upto(60.0) = 2.0
     sway_turn_deg: _upto(180.0) | None = 5.0
     gybe_turn_deg: _upto(180.0) | None = None
+    turn_choice: Literal["schedule", "cheaper"] = "schedule"
+    turn_choice_gain: _upto(1.0) = 0.05
+    turn_choice_dwell: _upto(60.0) = 2.0
+    turn_choice_multiplier: _upto(1e6) = 1.0
     during_tack: Literal["suspend", "keep"] = "suspend"
     tack_pad: _upto(60.0) = 1.0
     soft: bool = True

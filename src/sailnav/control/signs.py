@@ -89,10 +89,22 @@ class SignSchedule:
         return self.locked and self.settings.sign_rule == "receding"
 
     def reset(self) -> None:
-        """Forget the schedule and the measured signs."""
+        """Forget the schedule, the measured signs and a held turn."""
         self.measured = np.ones(2)
         self.end = np.ones(2)
         self.current: np.ndarray | None = None
+        self._held_turn: tuple[float, int] | None = None
+
+    def adopt(self, schedule: np.ndarray, hold_steps: int = 0) -> None:
+        """Make ``schedule`` (2, N + 1) the current one (a controller's choice of the signs).
+
+        ``hold_steps``: for that many of the next steps the newest stage's yaw-rate sign is
+        the schedule's last one, whatever the reference asks (so the choice is not undone
+        as soon as it is made).
+        """
+        self.current = np.array(schedule, dtype=float)
+        self._held_turn = (float(schedule[1, -1]), int(hold_steps)) if hold_steps > 0 \
+            else None
 
     # ------------------------------------------------------------------ signs
     def signs(self, x: np.ndarray, ref: np.ndarray, wind: np.ndarray,
@@ -126,6 +138,10 @@ class SignSchedule:
         if target is None:
             target = ref[-1, :2]
         self.end = self.end_signs(x, ref, wind, target, pred)
+        if self._held_turn is not None:
+            value, left = self._held_turn
+            self.end[1] = value
+            self._held_turn = (value, left - 1) if left > 1 else None
         if self.current is None:
             sched = np.tile(np.where(np.abs(meas) > eps, np.sign(meas),
                                      self.end)[:, None], (1, n + 1))

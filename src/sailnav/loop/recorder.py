@@ -102,6 +102,10 @@ class Recorder:
         if ev is not None:
             self.decisions.append({"t": float(ev.t), "kind": f"decision_{ev.kind}",
                                    "detail": ev.detail, "side": int(ev.side)})
+        ev = info.extra.get("turn_event")
+        if ev is not None:
+            self.decisions.append({"t": float(ev.t), "kind": "turn_choice",
+                                   "detail": ev.detail, "side": int(ev.side)})
         if info.extra.get("multipliers_reset"):
             self.decisions.append({"t": float(t), "kind": "solver_multipliers_reset",
                                    "detail": "multipliers above the limit, a cold start's "

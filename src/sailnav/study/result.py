@@ -350,6 +350,7 @@ class RunResult:
             "n_gybes": sum(e["kind"] == "gybe" for e in self.events),
             "n_decisions": sum(e["kind"].startswith("decision_") for e in self.events),
             "n_replans": sum(e["kind"] == "replan" for e in self.events),
+            "n_turn_choices": sum(e["kind"] == "turn_choice" for e in self.events),
             "time_low_controllability": float(np.sum(dt[low])),
             # The zone time split: stalled (surge speed below STALL_SPEED) and sailing
             # (close-hauled at |AWA| 26-28 deg is inside the zone for this boat).

@@ -35,7 +35,7 @@ SUMMARY_METRICS = ("final_distance", "min_distance", "arrival_time", "rmse_path"
                    "n_tacks", "fallbacks", "continuations", "cold_retries", "multiplier_resets",
                    "max_slack", "solve_ms_median", "solve_ms_p95", "solve_ms_max",
                    "step_ms_median", "step_ms_p95", "step_ms_max", "nlp_ms_median",
-                   "cpu_ms_median", "cpu_ms_p95", "n_decisions", "n_replans",
+                   "cpu_ms_median", "cpu_ms_p95", "n_decisions", "n_replans", "n_turn_choices",
                    "wall_time")
 """Metrics summarised per cell (``arrival_time`` over the runs that arrived)."""
 

@@ -542,7 +542,7 @@ _UNITS = {"final_distance": "m", "min_distance": "m", "arrival_time": "s", "rmse
           "max_slack": "", "solve_ms_median": "ms", "solve_ms_p95": "ms", "solve_ms_max": "ms",
           "step_ms_median": "ms", "step_ms_p95": "ms", "step_ms_max": "ms",
           "nlp_ms_median": "ms", "cpu_ms_median": "ms", "cpu_ms_p95": "ms", "n_decisions": "",
-          "n_replans": "", "wall_time": "s"}
+          "n_replans": "", "n_turn_choices": "", "wall_time": "s"}
 
 
 @dataclass

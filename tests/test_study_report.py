@@ -62,6 +62,13 @@ def test_paired_ratio_known_values_and_coverage():
     assert r["rel"] == pytest.approx(0.05, abs=1e-12)
     assert r["rel_lo"] == pytest.approx(0.05, abs=1e-12)
     assert r["rel_hi"] == pytest.approx(0.05, abs=1e-12)
+    assert r["rel_median"] == pytest.approx(0.05, abs=1e-12)
+    # one long run moves the ratio of means, not the median pair
+    a = b.copy()
+    a[0] += 400.0
+    r = paired_ratio(a, b, seed=0, label="long")
+    assert r["rel"] == pytest.approx(400.0 / b.sum(), rel=1e-12)
+    assert r["rel_median"] == 0.0
     # pairs with a NaN on either side are dropped; one pair has no interval; mean(b) = 0
     r = paired_ratio([np.nan, 2.0, 3.0], [1.0, 1.0, np.nan], seed=0, label="one")
     assert r["n"] == 1 and r["rel"] == pytest.approx(1.0) and math.isnan(r["rel_lo"])

@@ -149,7 +149,8 @@ def paired_cells(res: StudyResult, metrics: Sequence[str] = tuple(REPORT_METRICS
     seeds on which both arrived). ``better``: the controller the mean difference favours
     (``"tie"`` at 0, empty without pairs); ``excludes_zero``: the interval of the mean lies
     on one side of 0. ``rel``, ``rel_lo``, ``rel_hi`` (``arrival_time`` only, NaN
-    otherwise): ``mean(a) / mean(b) - 1`` over the same pairs with its bootstrap interval
+    otherwise): ``mean(a) / mean(b) - 1`` over the same pairs with its bootstrap interval,
+    and ``rel_median``, the median pair's ``a / b - 1``
     (:func:`~sailnav.study.stats.paired_ratio`), for targets stated in per cent of ``b``.
     """
     import pandas as pd
@@ -175,7 +176,8 @@ def paired_cells(res: StudyResult, metrics: Sequence[str] = tuple(REPORT_METRICS
                 else:
                     better = a if (mean > 0) == higher else b
                 excl = bool(np.isfinite(lo) and np.isfinite(hi) and (lo > 0 or hi < 0))
-                rel = {"rel": float("nan"), "rel_lo": float("nan"), "rel_hi": float("nan")}
+                rel = {"rel": float("nan"), "rel_lo": float("nan"), "rel_hi": float("nan"),
+                       "rel_median": float("nan")}
                 if m == "arrival_time":
                     r = paired_ratio(va, vb, seed=st["seed"], n_boot=st["bootstrap"],
                                      label=f"report/{s}/{a}-{b}/{m}",
@@ -185,7 +187,7 @@ def paired_cells(res: StudyResult, metrics: Sequence[str] = tuple(REPORT_METRICS
                              "mean": mean, "lo": lo, "hi": hi, "median": d["median"],
                              "better": better, "excludes_zero": excl, **rel})
     cols = ["cell", "a", "b", "metric", "n", "mean", "lo", "hi", "median", "better",
-            "excludes_zero", "rel", "rel_lo", "rel_hi"]
+            "excludes_zero", "rel", "rel_lo", "rel_hi", "rel_median"]
     return pd.DataFrame(rows, columns=cols)
 
 
@@ -506,7 +508,8 @@ def json_summary(res: StudyResult, cells: pd.DataFrame | None = None,
                 # from the other side: mean(b) / mean(a) - 1 (the interval's ends swap)
                 inv = (lambda q: q) if sign > 0 else (lambda q: 1.0 / (1.0 + q) - 1.0)
                 ends = sorted(inv(p[k]) for k in ("rel_lo", "rel_hi"))
-                comp.update(rel=inv(p["rel"]), rel_lo=ends[0], rel_hi=ends[1])
+                comp.update(rel=inv(p["rel"]), rel_lo=ends[0], rel_hi=ends[1],
+                            rel_median=inv(p["rel_median"]))
             comps.append(comp)
         rec["paired"] = comps
         records.append(rec)

@@ -157,17 +157,25 @@ def paired_ratio(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarra
     -------
     dict
         ``n``, ``rel``, ``rel_lo``, ``rel_hi`` (NaN without pairs, or where ``mean(b)`` is
-        0; the interval NaN for fewer than 2 pairs).
+        0; the interval NaN for fewer than 2 pairs) and ``rel_median``: the median over the
+        pairs of ``a / b - 1`` (the typical pair; one long run moves the ratio of means,
+        not this).
     """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     ok = np.isfinite(a) & np.isfinite(b)
     va, vb = a[ok], b[ok]
     out: dict[str, float] = {"n": int(va.size), "rel": float("nan"),
-                             "rel_lo": float("nan"), "rel_hi": float("nan")}
+                             "rel_lo": float("nan"), "rel_hi": float("nan"),
+                             "rel_median": float("nan")}
     if va.size == 0 or vb.mean() == 0:
         return out
     out["rel"] = float(va.mean() / vb.mean() - 1.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        each = va / vb - 1.0
+    each = each[np.isfinite(each)]
+    if each.size:
+        out["rel_median"] = float(np.median(each))
     if va.size < 2:
         return out
     rng = label_rng(seed, label + "/ratio")

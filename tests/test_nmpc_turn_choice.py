@@ -10,6 +10,7 @@ is cheaper, and ``turn_choice = "cheaper"`` takes it.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from nmpc_helpers import beam_leg, closed_loop, model
 
 from sailnav.control.base import ReferenceWindow
@@ -110,3 +111,13 @@ def test_a_reference_that_needs_no_turn_makes_no_choice():
     assert ctrl.n_turn_choices == 0
     assert not any("turn_event" in i.extra for i in rec["info"])
     assert not any(i.fallback for i in rec["info"])
+
+
+def test_the_tree_refuses_the_turn_choice():
+    from sailnav.control.multistage import MultistageNMPC
+    from sailnav.errors import ConfigError
+
+    c = ConstraintSettings(turn_choice="cheaper")
+    with pytest.raises(ConfigError, match="turn_choice.*'schedule'") as err:
+        MultistageNMPC(model(), NMPCSettings(constraints=c, jit=False))
+    assert err.value.key == "controller.nmpc.constraints.turn_choice"

@@ -131,6 +131,14 @@ class MultistageNMPC(NMPC):
                  margin_fn: ca.Function | None = None,
                  prediction_model: YachtModel | None = None):
         settings = parse_nmpc_settings(settings)
+        c = settings.constraints
+        if c is not None and c.turn_choice != "schedule":
+            from sailnav.errors import ConfigError
+
+            raise ConfigError(f"controller.nmpc.constraints.turn_choice = {c.turn_choice!r} "
+                              "is not available for kind = 'multistage' (its branches share "
+                              "one sign schedule); allowed: 'schedule'",
+                              key="controller.nmpc.constraints.turn_choice")
         self.multistage = parse_multistage_settings(multistage)
         ms = self.multistage
         ms.check_horizon(settings.horizon)

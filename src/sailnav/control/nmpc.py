@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import casadi as ca
@@ -670,9 +670,8 @@ class NMPC:
             p = self._parameters(z0, ref, wind_h, sign, gate)
             res = self._solve(z0, wind_h, p)
             if res.ok and self._turn_choice:
-                other = self._other_turn(res, z0, ref, wind_h, sign, gate, reference, t)
-                if other is not None:
-                    res, sign, gate, turn_event = other
+                res, sign, gate, turn_event = self._other_turn(res, z0, ref, wind_h, sign,
+                                                               gate, reference, t)
         except Exception as exc:  # a solver must never stop the closed loop
             res = SolveResult.failed(f"exception: {exc}")
         info = StepInfo(status=res.status, success=res.ok, iterations=res.iterations)
@@ -706,22 +705,24 @@ class NMPC:
     def _other_turn(self, res: SolveResult, z0: np.ndarray, ref: np.ndarray,
                     wind_h: np.ndarray, sign: np.ndarray, gate: np.ndarray,
                     reference: object, t: float
-                    ) -> tuple[SolveResult, np.ndarray, np.ndarray, TackEvent] | None:
-        """The horizon solved turning the other way, where that is cheaper; else ``None``.
+                    ) -> tuple[SolveResult, np.ndarray, np.ndarray, TackEvent | None]:
+        """The step's solve, signs and gates: the other turn's where that is cheaper.
 
         Tried only from a warm start, outside a held choice, when a yaw-rate row of stages
         1..N binds (``constraints.turn_choice``). One capped warm solve, no retries: a
-        failed or dearer try changes nothing.
+        failed or dearer try changes nothing but the step's solver time and iterations.
+        The fourth item is the choice's event (``None``: no choice).
         """
         c = self.settings.constraints
+        unchanged = (res, sign, gate, None)
         if self._w is None or t < self._turn_held_until - 1e-9:
-            return None
+            return unchanged
         ocp = self.ocp
         j = self.families.index("yaw_rate")
         n = self.settings.horizon
         rows = [int(ocp.margin_rows[k][j]) for k in range(1, n + 1) if gate[j, k] > 0]
         if not rows or np.abs(res.lam_g[rows]).max() < c.turn_choice_multiplier:
-            return None
+            return unchanged
         other = sign.copy()
         other[1, 1:] = -sign[1, 1]
         gate2, _ = self.sign_schedule.gates(other, reference, t)
@@ -740,12 +741,12 @@ class NMPC:
         status = _status_name(stats.get("return_status", "unknown"))
         ok, viol, shortfall = self._acceptable(stats, status, w, g, warm=True)
         cost = float(np.asarray(sol["f"]).ravel()[0])
+        iterations = res.iterations + int(stats.get("iter_count", 0))
         if not (ok and np.isfinite(cost) and cost < res.cost - c.turn_choice_gain
                 * abs(res.cost)):
             # the try's time and iterations count in the step's
-            res.__dict__.update(solver_time=res.solver_time + dt_solve,
-                                iterations=res.iterations + int(stats.get("iter_count", 0)))
-            return None
+            return (replace(res, solver_time=res.solver_time + dt_solve,
+                            iterations=iterations), sign, gate, None)
         hold = int(round(c.turn_choice_dwell / self.settings.dt))
         self.sign_schedule.adopt(other, hold_steps=hold)
         self._turn_held_until = t + c.turn_choice_dwell
@@ -754,8 +755,7 @@ class NMPC:
         event = TackEvent(t=float(t), kind="turn", side=side,
                           detail=f"turn to {'starboard' if side > 0 else 'port'}: cost "
                                  f"{cost:.1f} against {res.cost:.1f}")
-        new = SolveResult(ok=True, status=status,
-                          iterations=res.iterations + int(stats.get("iter_count", 0)),
+        new = SolveResult(ok=True, status=status, iterations=iterations,
                           violation=viol, retry=res.retry, w=w,
                           lam_x=np.asarray(sol["lam_x"]).ravel(),
                           lam_g=np.asarray(sol["lam_g"]).ravel(), cost=cost,

@@ -178,7 +178,7 @@ RESERVED_AXIS_NAMES = ("cell", "controller", "scenario", "kind", "seed", "seed_i
                        "arrival_time_median", "min_distance_median", "zone_time_median",
                        "zone_stalled_mean", "zone_sailing_mean", "fallbacks_mean", "failed",
                        "axis", "level", "metric", "factors", "paired", "rel", "rel_lo",
-                       "rel_hi")
+                       "rel_hi", "rel_median")
 """Names an axis may not take (they are columns of the report's tables)."""
 
 

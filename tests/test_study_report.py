@@ -292,6 +292,21 @@ def test_report_page_of_a_finished_study(tmp_path):
     bare = report_page(folder, tmp_path / "elsewhere" / "page.html", figures=False)
     q = _parse(bare.read_text())
     assert q.imgs == [] and set(anchors.values()) <= q.ids
+    # every report file, into a folder
+    out = tmp_path / "tables"
+    page = report_page(folder, out, figures=False, tables=True)
+    assert page == out / "report.html"
+    for name in ("report.md", "report_cells.csv", "report_paired.csv", "report_factors.csv",
+                 "report.json"):
+        assert (out / name).is_file(), name
+    import pandas as pd
+
+    assert {"rel", "rel_lo", "rel_hi", "rel_median"} <= set(
+        pd.read_csv(out / "report_paired.csv").columns)
+    from sailnav.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="names a folder"):
+        report_page(folder, page, tables=True)
 
 
 def test_report_page_refuses_what_is_not_a_finished_study(tmp_path):

@@ -197,7 +197,8 @@ def _scenarios(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     from sailnav.study.report import report_page
 
-    path = report_page(args.study_dir, args.out, figures=not args.no_figures)
+    path = report_page(args.study_dir, args.out, figures=not args.no_figures,
+                       tables=args.tables)
     print(f"wrote {path}")
     return ExitCode.OK
 
@@ -306,6 +307,10 @@ def _parser() -> argparse.ArgumentParser:
                      "STUDY_DIR/report.html)")
     rep.add_argument("--no-figures", action="store_true",
                      help="tables only (no heat maps, no trajectory plots)")
+    rep.add_argument("--tables", action="store_true",
+                     help="write every report file (report.html, report.md, report_*.csv, "
+                     "report.json) into the folder --out (default STUDY_DIR), with this "
+                     "version's columns")
     rep.set_defaults(func=_report)
 
     for name, (_, _, text) in _DELEGATED.items():

@@ -540,13 +540,17 @@ def write_report(res: StudyResult, out: str | Path, figures: bool = True) -> dic
 
 
 def report_page(study_dir: str | Path, out: str | Path | None = None,
-                figures: bool = True) -> Path:
+                figures: bool = True, tables: bool = False) -> Path:
     """``sailnav report STUDY_DIR``: the HTML page of a finished study folder.
 
     Reads ``STUDY_DIR/ensemble.nc`` (written when every run of the study is gathered) and
     writes :func:`html_report` to ``out`` (default ``STUDY_DIR/report.html``; an existing
     folder receives ``report.html``), atomically.
     The output folder is checked before the page is drawn.
+    ``tables = True`` (``--tables``) writes every report file of :func:`write_report`
+    (the page, ``report.md``, ``report_*.csv``, ``report.json``) into the folder ``out``
+    (default ``STUDY_DIR``) and returns the page's path: a study finished with an older
+    version of sailnav gets today's columns without rerunning a run.
 
     Raises
     ------
@@ -579,6 +583,17 @@ def report_page(study_dir: str | Path, out: str | Path | None = None,
         raise ConfigError(f"{where}: {ens.name} cannot be read as a study's ensemble "
                           f"({type(exc).__name__}: {exc})", source=str(ens),
                           key="STUDY_DIR") from None
+    if tables:
+        dest = Path(out) if out is not None else folder
+        if dest.exists() and not dest.is_dir():
+            raise ConfigError(f"--out {dest}: with --tables --out names a folder, and this "
+                              "is a file", source=str(dest), key="--out")
+        ensure_writable(dest, "--out")
+        try:
+            return write_report(res, dest, figures=figures)["html"]
+        except OSError as exc:
+            raise OutputError(f"--out {dest}: cannot write the report "
+                              f"({exc.strerror or exc})", path=dest) from exc
     target = Path(out) if out is not None else folder / "report.html"
     if target.is_dir():
         target = target / "report.html"

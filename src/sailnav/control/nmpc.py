@@ -10,6 +10,7 @@ model). A failed solve never raises: the next input of the shifted previous plan
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -717,11 +718,9 @@ class NMPC:
         unchanged = (res, sign, gate, None)
         if self._w is None or t < self._turn_held_until - 1e-9:
             return unchanged
-        ocp = self.ocp
         j = self.families.index("yaw_rate")
-        n = self.settings.horizon
-        rows = [int(ocp.margin_rows[k][j]) for k in range(1, n + 1) if gate[j, k] > 0]
-        if not rows or np.abs(res.lam_g[rows]).max() < c.turn_choice_multiplier:
+        rows = self._yaw_rows[gate[j, 1:] > 0]
+        if not rows.size or np.abs(res.lam_g[rows]).max() < c.turn_choice_multiplier:
             return unchanged
         other = sign.copy()
         other[1, 1:] = -sign[1, 1]
@@ -730,23 +729,13 @@ class NMPC:
             gate2[self._surge_row] = gate[self._surge_row]
         p2 = self._parameters(z0, ref, wind_h, other, gate2)
         w0, lam_x0, lam_g0 = self._warm_start(z0, wind_h)
-        self._last_solver = self.solver
-        t0 = time.perf_counter()
-        sol = self.solver(x0=w0, p=p2, lbx=ocp.lbx, ubx=ocp.ubx, lbg=ocp.lbg, ubg=ocp.ubg,
-                          lam_x0=lam_x0, lam_g0=lam_g0)
-        dt_solve = time.perf_counter() - t0
-        stats = self._stats()
-        w = np.asarray(sol["x"]).ravel()
-        g = np.asarray(sol["g"]).ravel()
-        status = _status_name(stats.get("return_status", "unknown"))
-        ok, viol, shortfall = self._acceptable(stats, status, w, g, warm=True)
-        cost = float(np.asarray(sol["f"]).ravel()[0])
-        iterations = res.iterations + int(stats.get("iter_count", 0))
-        if not (ok and np.isfinite(cost) and cost < res.cost - c.turn_choice_gain
-                * abs(res.cost)):
-            # the try's time and iterations count in the step's
-            return (replace(res, solver_time=res.solver_time + dt_solve,
-                            iterations=iterations), sign, gate, None)
+        att = self._attempt(self.solver, w0, p2, lam_x0, lam_g0, warm=True)
+        # the try's time and iterations count in the step's
+        spent = {"iterations": res.iterations + att.iterations,
+                 "solver_time": res.solver_time + att.solver_time}
+        if not (att.ok and np.isfinite(att.cost)
+                and att.cost < res.cost - c.turn_choice_gain * abs(res.cost)):
+            return replace(res, **spent), sign, gate, None
         hold = int(round(c.turn_choice_dwell / self.settings.dt))
         self.sign_schedule.adopt(other, hold_steps=hold)
         self._turn_held_until = t + c.turn_choice_dwell
@@ -754,13 +743,15 @@ class NMPC:
         side = int(other[1, 1])
         event = TackEvent(t=float(t), kind="turn", side=side,
                           detail=f"turn to {'starboard' if side > 0 else 'port'}: cost "
-                                 f"{cost:.1f} against {res.cost:.1f}")
-        new = SolveResult(ok=True, status=status, iterations=iterations,
-                          violation=viol, retry=res.retry, w=w,
-                          lam_x=np.asarray(sol["lam_x"]).ravel(),
-                          lam_g=np.asarray(sol["lam_g"]).ravel(), cost=cost,
-                          shortfall=shortfall, solver_time=res.solver_time + dt_solve)
-        return new, other, gate2, event
+                                 f"{att.cost:.1f} against {res.cost:.1f}")
+        return replace(att, retry=res.retry, **spent), other, gate2, event
+
+    @functools.cached_property
+    def _yaw_rows(self) -> np.ndarray:
+        """Rows of ``g`` of the yaw-rate family at stages 1..N."""
+        j = self.families.index("yaw_rate")
+        return np.array([int(self.ocp.margin_rows[k][j])
+                         for k in range(1, self.settings.horizon + 1)], dtype=int)
 
     def _gate_surge(self, x: np.ndarray, gate: np.ndarray, wind_h: np.ndarray,
                     reference: object = None, t: float = 0.0) -> int:
@@ -864,7 +855,6 @@ class NMPC:
         An iterate that is not applied is continued from where it stopped
         (``settings.continue_iterations``); if that fails too, a cold start follows.
         """
-        ocp = self.ocp
         iters = 0
         t_solver = 0.0
         retry = "none"
@@ -873,39 +863,49 @@ class NMPC:
         if solver is self._init_solver:
             w0 = self._feasible_slacks(w0, p)
         while True:
-            self._last_solver = solver
-            t0 = time.perf_counter()
-            sol = solver(x0=w0, p=p, lbx=ocp.lbx, ubx=ocp.ubx, lbg=ocp.lbg, ubg=ocp.ubg,
-                         lam_x0=lam_x0, lam_g0=lam_g0)
-            t_solver += time.perf_counter() - t0
-            stats = self._stats()
-            w = np.asarray(sol["x"]).ravel()
-            g = np.asarray(sol["g"]).ravel()
-            lam_x = np.asarray(sol["lam_x"]).ravel()
-            lam_g = np.asarray(sol["lam_g"]).ravel()
-            status = _status_name(stats.get("return_status", "unknown"))
-            iters += int(stats.get("iter_count", 0))
             # only the warm solve is tested as a real-time iterate; the others are full solves
-            ok, viol, shortfall = self._acceptable(stats, status, w, g,
-                                                   warm=solver is self.solver)
-            if ok or solver is self._init_solver:
-                return SolveResult(ok=ok, status=status, iterations=iters, violation=viol,
-                                   retry=retry, w=w, lam_x=lam_x, lam_g=lam_g,
-                                   cost=float(np.asarray(sol["f"]).ravel()[0]),
-                                   shortfall=shortfall,
-                                   solver_time=t_solver)
+            att = self._attempt(solver, w0, p, lam_x0, lam_g0, warm=solver is self.solver)
+            iters += att.iterations
+            t_solver += att.solver_time
+            if att.ok or solver is self._init_solver:
+                return replace(att, iterations=iters, retry=retry, solver_time=t_solver)
             if (solver is self.solver and self._continue_solver is not None
-                    and np.isfinite(viol) and np.all(np.isfinite(lam_x))
-                    and np.all(np.isfinite(lam_g))):
+                    and np.isfinite(att.violation) and np.all(np.isfinite(att.lam_x))
+                    and np.all(np.isfinite(att.lam_g))):
                 # the warm solve goes on from where it stopped
                 solver, retry = self._continue_solver, "continued"
-                w0 = w
-                lam_x0, lam_g0, _ = self._bounded_multipliers(lam_x, lam_g)
+                w0 = att.w
+                lam_x0, lam_g0, _ = self._bounded_multipliers(att.lam_x, att.lam_g)
             else:
                 self._w = None  # the retry starts from the model's roll-out
                 solver, retry = self._init_solver, "cold"
                 w0, lam_x0, lam_g0 = self._warm_start(z0, wind_h)
                 w0 = self._feasible_slacks(w0, p)
+
+    def _attempt(self, solver: BufferedSolver | StatusFallback, w0: np.ndarray,
+                 p: np.ndarray, lam_x0: np.ndarray, lam_g0: np.ndarray,
+                 warm: bool) -> SolveResult:
+        """One call of ``solver`` from ``w0`` and the multipliers; no retry.
+
+        Judged by :meth:`_acceptable` (``warm``: as a real-time iterate). ``retry`` is
+        ``"none"``; the caller sets it, and sums iterations and solver time over attempts.
+        """
+        ocp = self.ocp
+        self._last_solver = solver
+        t0 = time.perf_counter()
+        sol = solver(x0=w0, p=p, lbx=ocp.lbx, ubx=ocp.ubx, lbg=ocp.lbg, ubg=ocp.ubg,
+                     lam_x0=lam_x0, lam_g0=lam_g0)
+        elapsed = time.perf_counter() - t0
+        stats = self._stats()
+        w = np.asarray(sol["x"]).ravel()
+        g = np.asarray(sol["g"]).ravel()
+        status = _status_name(stats.get("return_status", "unknown"))
+        ok, viol, shortfall = self._acceptable(stats, status, w, g, warm=warm)
+        return SolveResult(ok=ok, status=status, iterations=int(stats.get("iter_count", 0)),
+                           violation=viol, w=w, lam_x=np.asarray(sol["lam_x"]).ravel(),
+                           lam_g=np.asarray(sol["lam_g"]).ravel(),
+                           cost=float(np.asarray(sol["f"]).ravel()[0]), shortfall=shortfall,
+                           solver_time=elapsed)
 
     def _acceptable(self, stats: dict, status: str, w: np.ndarray, g: np.ndarray,
                     warm: bool = True) -> tuple[bool, float, float]:

@@ -176,17 +176,13 @@ def paired_ratio(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarra
     each = each[np.isfinite(each)]
     if each.size:
         out["rel_median"] = float(np.median(each))
-    if va.size < 2:
-        return out
-    rng = label_rng(seed, label + "/ratio")
-    idx = rng.integers(0, va.size, size=(int(n_boot), va.size))
-    num, den = va[idx].mean(axis=1), vb[idx].mean(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = num / den - 1.0
-    r = r[np.isfinite(r)]
-    if r.size:
-        q = (1.0 - confidence) / 2.0
-        out["rel_lo"], out["rel_hi"] = (float(v) for v in np.quantile(r, [q, 1.0 - q]))
+    def ratio(idx: np.ndarray) -> np.ndarray:  # resamples of the pair indices
+        i = idx.astype(int)
+        return va[i].mean(axis=-1) / vb[i].mean(axis=-1) - 1.0
+
+    out["rel_lo"], out["rel_hi"] = bootstrap_ci(np.arange(va.size), ratio,
+                                                label_rng(seed, label + "/ratio"), n_boot,
+                                                confidence)
     return out
 
 

@@ -63,6 +63,8 @@ def test_the_default_tree_trusts_no_statistic_it_has_not_measured():
     ref = closed_loop(NMPC(model(), SETTINGS), leg, 3.0)
     tree = MultistageNMPC(model(), SETTINGS, {"branches": 3})
     assert (tree.multistage.statistics, tree.multistage.prior) == ("online", "zero")
+    # the tree's continuation: six iterations in calls of two (the NMPC's: one call of six)
+    assert tree._continue_calls == 3
     tree.use_wind_statistics(-0.1, SIGMA10)  # the planner's (a backing, 10 deg/sqrt(s))
     got = closed_loop(tree, leg, 3.0)
     assert {i.extra["wind_statistics"].source for i in got["info"]} == {"prior (zero)"}

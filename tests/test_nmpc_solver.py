@@ -237,3 +237,30 @@ def test_recorder_keeps_each_steps_retry_kind_by_index():
             info.extra["retry"] = kind
         rec.add(0.0, np.zeros(8), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(4), info)
     assert rec.records()["retry"].tolist() == [0, 1, 2, 0]
+
+
+def test_chunked_continuation_stops_at_the_first_applied_iterate():
+    """``continue_chunk``: the continuation resumes in short calls and stops once applied.
+
+    One call of 60 iterations runs to the optimum; calls of 2 stop at the first iterate whose
+    hard rows hold to ``accept_tol``, so they take fewer iterations. That iterate is a
+    real-time one, not the optimum: it turns the boat the same way, with the sheet near
+    the optimum's.
+    """
+    capped = {"max_iter": 1, "min_step": 1e-6, "continue_iterations": 60}
+    _, u_whole, whole = _hard_second_step(capped)
+    ctrl, u, info = _hard_second_step({**capped, "continue_chunk": 2})
+    assert whole.extra["retry"] == "continued" and info.extra["retry"] == "continued"
+    assert info.success and not info.fallback and not info.extra["cold_retry"]
+    assert ctrl._continue_calls == 30
+    assert info.iterations < whole.iterations
+    assert info.extra["constraint_violation"] <= ctrl.settings.accept_tol
+    assert np.sign(u[0]) == np.sign(u_whole[0])
+    assert abs(u[1] - u_whole[1]) < 0.05
+
+
+def test_chunked_continuation_calls_are_capped_by_the_continuation_budget():
+    """A chunk larger than the budget is the budget; the calls cover it, rounded up."""
+    assert NMPC(model(), {"continue_iterations": 5, "continue_chunk": 2})._continue_calls == 3
+    assert NMPC(model(), {"continue_iterations": 4, "continue_chunk": 9})._continue_calls == 1
+    assert NMPC(model(), {"continue_iterations": 6})._continue_calls == 1  # one call

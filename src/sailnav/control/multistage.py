@@ -119,6 +119,11 @@ class MultistageNMPC(NMPC):
 
     solver_name = "multistage"
 
+    continue_chunk_default = 2
+    """The tree's continuation runs in calls of 2 iterations and stops at the first applied
+    iterate (``nmpc.continue_chunk``): an iteration of the tree costs M times the single
+    problem's, and one call of 6 set its slowest steps (``docs/tuning.md``)."""
+
     regularised_cold = True
     """From a roll-out guess, sqpmethod's eigen-clip convexification of the tree has been seen
     to abort the first iteration without a return status (the comparison case at t = 0,

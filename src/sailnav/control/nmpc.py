@@ -56,6 +56,9 @@ _EARLY_STOP = ("Maximum_Iterations_Exceeded", "Search_Direction_Becomes_Too_Smal
                "Solved_To_Acceptable_Level", "Solve_Succeeded", "Feasible_Point_Found",
                "MAXITER", "MAX_ITER")
 
+_ITERATION_CAP = ("Maximum_Iterations_Exceeded", "MAXITER", "MAX_ITER")
+"""Statuses of a solve stopped by its iteration cap (a chunked continuation resumes it)."""
+
 
 _FATROP_FLAGS = {0: "Solve_Succeeded", 1: "Maximum_Iterations_Exceeded"}
 
@@ -359,9 +362,14 @@ class NMPC:
         (``settings.continue_iterations``; ``None``: off). A warm solve that aborted (its
         eigen-clip convexification failing at the first iterate) aborts again from the same
         point, so the continuation then runs regularised."""
+        self._continue_calls = 0
+        """Calls of the continuation per step (``continue_chunk``)."""
         if self.settings.continue_iterations > 0:
-            self._continue_solver = self._full_solver(
-                cap=self.settings.continue_iterations, regularised=True)
+            chunk = (self.settings.continue_chunk or self.continue_chunk_default
+                     or self.settings.continue_iterations)
+            chunk = min(chunk, self.settings.continue_iterations)
+            self._continue_solver = self._full_solver(cap=chunk, regularised=True)
+            self._continue_calls = -(-self.settings.continue_iterations // chunk)
         self._last_solver = self.solver
         c = self.settings.constraints
         soft = c.soft if c is not None else True
@@ -386,6 +394,10 @@ class NMPC:
 
     solver_name = "nmpc"
     """Name of the solver and of its compiled library."""
+
+    continue_chunk_default: int | None = None
+    """Iterations per call of the continuation when ``settings.continue_chunk`` is ``None``
+    (``None``: one call of ``continue_iterations``)."""
 
     regularised_cold = False
     """Whether a cold solve that aborts is repeated with ``convexify_strategy =
@@ -862,6 +874,7 @@ class NMPC:
         w0, lam_x0, lam_g0 = self._warm_start(z0, wind_h)
         if solver is self._init_solver:
             w0 = self._feasible_slacks(w0, p)
+        calls = 0  # calls of the continuation so far
         while True:
             # only the warm solve is tested as a real-time iterate; the others are full solves
             att = self._attempt(solver, w0, p, lam_x0, lam_g0, warm=solver is self.solver)
@@ -869,11 +882,16 @@ class NMPC:
             t_solver += att.solver_time
             if att.ok or solver is self._init_solver:
                 return replace(att, iterations=iters, retry=retry, solver_time=t_solver)
-            if (solver is self.solver and self._continue_solver is not None
-                    and np.isfinite(att.violation) and np.all(np.isfinite(att.lam_x))
-                    and np.all(np.isfinite(att.lam_g))):
+            resumable = (np.isfinite(att.violation) and np.all(np.isfinite(att.lam_x))
+                         and np.all(np.isfinite(att.lam_g)))
+            if (resumable and self._continue_solver is not None
+                    and (solver is self.solver
+                         or (solver is self._continue_solver
+                             and calls < self._continue_calls
+                             and att.status in _ITERATION_CAP))):
                 # the warm solve goes on from where it stopped
                 solver, retry = self._continue_solver, "continued"
+                calls += 1
                 w0 = att.w
                 lam_x0, lam_g0, _ = self._bounded_multipliers(att.lam_x, att.lam_g)
             else:

@@ -332,6 +332,16 @@ class NMPCSettings(Strict):
         from the roll-out is tried. 0: no continuation, straight to the cold start.
         Default 6: on the robustness matrix (10 paired seeds, aware NMPC) it cut the
         fallbacks from 216 to 15 in 440 runs with the same arrivals (``docs/tuning.md``).
+    continue_chunk
+        Iterations per call of the continuation: it resumes in calls of this many
+        iterations, each from the last one's iterate and multipliers, and stops at the first
+        iterate that is applied, up to ``continue_iterations`` in all; a chunk of
+        ``continue_iterations`` or more is one call, judged at its end. ``None`` (default):
+        the controller's own default, one call for the single-scenario NMPC and 2 (the warm
+        solve's cap) for the multi-stage tree, whose iterations cost M times as much. On the
+        robustness matrix (20 paired seeds, 10 of them held out) 2 gave both controllers
+        the same arrivals as one call and halved the tree's p95 step (``docs/tuning.md``,
+        "Continuing in short calls").
     line_search_steps
         ``sqpmethod``: backtracking steps of the line search (CasADi's default is 3, after
         which the full step is taken anyway; on the problems whose margins need slack that
@@ -414,6 +424,7 @@ class NMPCSettings(Strict):
     max_iter: Annotated[int, Field(ge=1, le=1000)] | None = None
     max_iter_cold: Annotated[int, Field(ge=1, le=1000)] | None = None
     continue_iterations: Annotated[int, Field(ge=0, le=1000)] = 6
+    continue_chunk: Annotated[int, Field(ge=1, le=1000)] | None = None
     line_search_steps: Annotated[int, Field(ge=1, le=100)] = 10
     tol: Tol = 1e-4
     tol_du: Tol = 1e-3

@@ -11,7 +11,9 @@ Each run is ``sailnav.loop.run`` of
 For each controller (the deterministic aware NMPC for reference, then the multi-stage aware
 NMPC with M = 1, 3, 5 direction branches; defaults otherwise: robust horizon 1, mean cost,
 ``tau`` = the horizon, the statistics estimated online with no prior: the held wind in
-every branch for the first 30 s) every step's records are pooled:
+every branch for the first 30 s; the continuation of a capped solve in calls of 2, one call
+of 6 for the deterministic NMPC: ``--nmpc '{"continue_chunk": 6}'`` gives the tree one
+call too) every step's records are pooled:
 - ``ctrl``: the controller's ``step`` as the loop records it (``solve_time``);
 - ``nlp``: the solver calls alone (``info.extra["solver_time"]``);
 - ``ok %``: steps solved without fallback.

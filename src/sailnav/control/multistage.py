@@ -43,6 +43,7 @@ from sailnav.control.multistage_settings import MultistageSettings, parse_multis
 from sailnav.control.nmpc import NMPC, SolveResult
 from sailnav.control.ocp import OCP
 from sailnav.control.settings import NMPCSettings, parse_nmpc_settings
+from sailnav.errors import ConfigError
 from sailnav.model.yacht import YachtModel
 from sailnav.wind.estimator import RollingWindEstimator
 
@@ -138,8 +139,6 @@ class MultistageNMPC(NMPC):
         settings = parse_nmpc_settings(settings)
         c = settings.constraints
         if c is not None and c.turn_choice != "schedule":
-            from sailnav.errors import ConfigError
-
             raise ConfigError(f"controller.nmpc.constraints.turn_choice = {c.turn_choice!r} "
                               "is not available for kind = 'multistage' (its branches share "
                               "one sign schedule); allowed: 'schedule'",

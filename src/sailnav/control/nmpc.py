@@ -363,7 +363,7 @@ class NMPC:
         eigen-clip convexification failing at the first iterate) aborts again from the same
         point, so the continuation then runs regularised."""
         self._continue_calls = 0
-        """Calls of the continuation per step (``continue_chunk``)."""
+        """Calls of the continuation per step (``continue_chunk``; 0: no continuation)."""
         if self.settings.continue_iterations > 0:
             chunk = (self.settings.continue_chunk or self.continue_chunk_default
                      or self.settings.continue_iterations)
@@ -882,14 +882,11 @@ class NMPC:
             t_solver += att.solver_time
             if att.ok or solver is self._init_solver:
                 return replace(att, iterations=iters, retry=retry, solver_time=t_solver)
-            resumable = (np.isfinite(att.violation) and np.all(np.isfinite(att.lam_x))
-                         and np.all(np.isfinite(att.lam_g)))
-            if (resumable and self._continue_solver is not None
-                    and (solver is self.solver
-                         or (solver is self._continue_solver
-                             and calls < self._continue_calls
-                             and att.status in _ITERATION_CAP))):
-                # the warm solve goes on from where it stopped
+            # continue the warm solve, or a continuation call stopped by its cap
+            if (calls < self._continue_calls
+                    and (solver is self.solver or att.status in _ITERATION_CAP)
+                    and np.isfinite(att.violation) and np.all(np.isfinite(att.lam_x))
+                    and np.all(np.isfinite(att.lam_g))):
                 solver, retry = self._continue_solver, "continued"
                 calls += 1
                 w0 = att.w

@@ -99,3 +99,83 @@ def test_go_around_replans_only_a_boat_that_recedes_and_leaves_closing_runs_alon
     k0 = int(round(times[0] / 0.2))
     np.testing.assert_array_equal(res.data.x.values[:k0], held.data.x.values[:k0])
     np.testing.assert_array_equal(res.data.delta_r.values[:k0], held.data.delta_r.values[:k0])
+
+
+@pytest.fixture(scope="module")
+def scoped():
+    """The LoS boat's go-around with a 5 m radius, the radius gating every replan or the first."""
+    runs = {}
+    for scope in ("every", "first"):
+        sc = _scenario(70.0, at_end="go_around", replan_within=5.0, replan_within_scope=scope)
+        runs[scope] = run(sc, 3)
+    return runs
+
+
+def _replans(res):
+    """(time, true distance to the goal) of each replan; perfect sensing: truth = estimate."""
+    d = np.hypot(res.data.x.values - 80.0, res.data.y.values)
+    return [(e["t"], d[int(round(e["t"] / 0.2))]) for e in res.events if e["kind"] == "replan"]
+
+
+def test_replan_within_gates_every_replan_by_default(scoped):
+    rp = _replans(scoped["every"])
+    assert rp, "the LoS boat misses the goal 3.5 m off, inside the 5 m radius"
+    assert all(dist <= 5.0 for _, dist in rp)
+
+
+def test_replan_within_scope_first_carries_the_go_around_past_the_radius(scoped):
+    every, first = _replans(scoped["every"]), _replans(scoped["first"])
+    assert first[0][1] <= 5.0  # the leg's first replan is gated as before
+    assert first[0] == every[0]
+    beyond = [t for t, dist in first[1:] if dist > 5.0]
+    assert beyond, "the boat sails past the radius and the leg keeps re-planning"
+    # the two runs are the same sample for sample up to the first replan the radius refused
+    k = int(round(beyond[0] / 0.2))
+    a, b = scoped["every"].data, scoped["first"].data
+    np.testing.assert_array_equal(a.x.values[:k + 1], b.x.values[:k + 1])
+    np.testing.assert_array_equal(a.ref_x.values[:k], b.ref_x.values[:k])
+    # from there the new reference starts at the boat, the held one stays at the disc's edge
+    assert b.ref_x.values[k] == pytest.approx(b.x.values[k], abs=1e-9)
+    assert abs(a.ref_x.values[k] - a.x.values[k]) > 1.0
+
+
+def test_bad_replan_within_scope_is_named():
+    with pytest.raises(ConfigError, match="replan_within_scope"):
+        _scenario(replan_within_scope="always")
+
+
+@pytest.mark.parametrize("timing, replan_timing, expect", [
+    ("time", None, "time"), ("time", "progress", "progress"),
+    ("progress", None, "progress"), ("progress", "time", "time")])
+def test_replan_timing_reads_only_the_replanned_reference(timing, replan_timing, expect):
+    from sailnav.loop.environment import Environment
+    from sailnav.loop.run import Legs
+
+    sc = _scenario(60.0, at_end="go_around", timing=timing, replan_timing=replan_timing)
+    legs = Legs(sc, Environment.realise(sc, np.random.default_rng(0)), horizon=10)
+    assert legs.provider.timing == timing  # the leg's own reference
+    replanned = legs._plan(np.array([70.0, 0.0]), 0.0, 30.0, (4.0, np.pi), replan=True)
+    assert replanned.timing == expect
+    assert legs._plan(np.array([70.0, 0.0]), 0.0, 30.0, (4.0, np.pi)).timing == timing
+
+
+def test_go_around_read_by_progress_is_the_clock_run_up_to_its_first_replan(held):
+    res = run(_scenario(60.0, at_end="go_around", replan_timing="progress"), 3)
+    clock = run(_scenario(60.0, at_end="go_around"), 3)
+    t0 = next(e["t"] for e in res.events if e["kind"] == "replan")
+    assert t0 == next(e["t"] for e in clock.events if e["kind"] == "replan")
+    k = int(round(t0 / 0.2))
+    np.testing.assert_array_equal(res.data.ref_x.values[:k + 1], clock.data.ref_x.values[:k + 1])
+    np.testing.assert_array_equal(res.data.x.values[:k + 1], clock.data.x.values[:k + 1])
+    # read by progress, the replanned reference runs no farther ahead of the boat than by the
+    # clock
+    gap = np.hypot(res.data.ref_x.values - res.data.x.values,
+                   res.data.ref_y.values - res.data.y.values)[k:k + 15]
+    gap_clock = np.hypot(clock.data.ref_x.values - clock.data.x.values,
+                         clock.data.ref_y.values - clock.data.y.values)[k:k + 15]
+    assert gap.max() <= gap_clock.max()
+
+
+def test_replan_timing_with_an_online_planner_is_named():
+    with pytest.raises(ConfigError, match="replan_timing"):
+        _scenario(mode="online", replan_timing="progress")

@@ -90,6 +90,7 @@ class Legs:
         self.replans: list[dict[str, Any]] = []
         self._last_replan = -np.inf
         self._last_distance = np.inf
+        self._leg_replans = 0
         start = np.array([sc.start.x, sc.start.y])
         self.provider = self._plan(start, np.deg2rad(sc.start.heading_deg), 0.0, env.w0)
 
@@ -100,11 +101,12 @@ class Legs:
         return np.array([g.x, g.y])
 
     def _plan(self, position: np.ndarray, heading: float, t0: float,
-              wind: Any) -> ReferenceProvider:
+              wind: Any, replan: bool = False) -> ReferenceProvider:
         """The current leg's reference from the boat at ``t0``.
 
         ``position``: its first two entries are used (copied); ``heading`` gives the tack;
-        ``wind``: the ``(speed, direction)`` at ``t0``.
+        ``wind``: the ``(speed, direction)`` at ``t0``; ``replan``: a run-out replan, read
+        with ``planner.replan_timing`` (when given) instead of ``planner.timing``.
         """
         sc, dtc = self.sc, self.sc.sim.dt_control
         position = np.array(position[:2], dtype=float)
@@ -125,7 +127,10 @@ class Legs:
             if self.index > 0:
                 online.reset(tack)
             return OnlineReference(online)
-        return RolloutReference(nominal, sc.planner.timing, dtc)
+        timing = sc.planner.timing
+        if replan and sc.planner.replan_timing is not None:
+            timing = sc.planner.replan_timing
+        return RolloutReference(nominal, timing, dtc)
 
     def reference(self, t: float, position: np.ndarray, heading: float,
                   wind: np.ndarray) -> ReferenceWindow:
@@ -134,9 +139,10 @@ class Legs:
         Re-plans first (``planner.at_end`` ``"replan"`` or ``"go_around"``) when the current
         leg's reference ends within the controller's horizon, the leg is not arrived, the
         last replan is at least ``planner.replan_interval`` seconds old and the boat is
-        within ``planner.replan_within`` of the goal; with ``"go_around"`` only once the boat
-        no longer closes on the goal (its distance grew since the last step: it missed the
-        disc). ``wind`` (the measured speed and direction) is the new plan's wind at ``t``.
+        within ``planner.replan_within`` of the goal (with ``replan_within_scope = "first"``
+        only for the leg's first replan); with ``"go_around"`` only once the boat no longer
+        closes on the goal (its distance grew since the last step: it missed the disc).
+        ``wind`` (the measured speed and direction) is the new plan's wind at ``t``.
         """
         ref = self.provider.at(t, position, heading, wind)
         p = self.sc.planner
@@ -148,12 +154,14 @@ class Legs:
         lead = self.horizon * self.sc.sim.dt_control
         if ref.t[-1] > t + lead or t - self._last_replan < p.replan_interval - 1e-9:
             return ref
-        if p.replan_within is not None and distance > p.replan_within:
+        gated = p.replan_within_scope == "every" or self._leg_replans == 0
+        if gated and p.replan_within is not None and distance > p.replan_within:
             return ref
         if p.at_end == "go_around" and closing:
             return ref
         self._last_replan = t
-        self.provider = self._plan(position, float(heading), t, wind)
+        self._leg_replans += 1
+        self.provider = self._plan(position, float(heading), t, wind, replan=True)
         self.replans.append({"t": float(t), "kind": "replan",
                              "detail": f"leg {self.index}: reference ran out"})
         return self.provider.at(t, position, heading, wind)
@@ -174,6 +182,7 @@ class Legs:
         if g.on_arrival == "next":
             self.index += 1
             self._last_distance = np.inf
+            self._leg_replans = 0
             self.provider = self._plan(x, float(x[3]), t, wind_at(t))
         return g.on_arrival
 

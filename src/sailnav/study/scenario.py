@@ -155,6 +155,16 @@ class PlannerSpec(Strict):
     only once the boat no longer closes on the goal (its estimated distance grew over the
     last control step): a missed approach, while an approach that is still closing keeps
     its reference. A replan is reported as a ``replan`` event.
+
+    ``replan_within_scope``: which replans of a leg ``replan_within`` gates. ``"every"``
+    (default): each of them, so a boat that leaves the radius after a replan is left with
+    the held end of that reference; ``"first"``: only the leg's first, after which the leg
+    keeps re-planning (on the same conditions otherwise) wherever the boat is until it is
+    arrived: a missed approach detected inside the radius is carried through.
+
+    ``replan_timing``: how a replanned reference is read, as ``timing`` (default ``None``:
+    ``timing`` itself). ``"progress"`` keeps a go-around's reference, whose turns the
+    planner's point mass makes at once, from running ahead of a boat that turns slower.
     """
 
     mode: Literal["rollout", "online"] = "rollout"
@@ -179,6 +189,8 @@ class PlannerSpec(Strict):
     at_end: Literal["hold", "replan", "go_around"] = "hold"
     replan_interval: Annotated[float, Field(gt=0, le=3600.0, allow_inf_nan=False)] = 2.0
     replan_within: Annotated[float, Field(gt=0, le=3 * DOMAIN, allow_inf_nan=False)] | None = None
+    replan_within_scope: Literal["every", "first"] = "every"
+    replan_timing: Literal["time", "progress"] | None = None
 
     @model_validator(mode="after")
     def _deadline_given(self) -> PlannerSpec:
@@ -192,7 +204,7 @@ class PlannerSpec(Strict):
         if self.mode == "online":
             bad = [f"{k} = {getattr(self, k)!r}" for k, default in
                    (("timing", "time"), ("reference_wind", "realised"),
-                    ("at_end", "hold"))
+                    ("at_end", "hold"), ("replan_timing", None))
                    if getattr(self, k) != default]
             if bad:
                 raise ValueError(f"{', '.join(bad)} applies to mode = 'rollout' only (an online "

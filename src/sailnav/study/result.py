@@ -139,6 +139,29 @@ def _timing(prefix: str, ms: np.ndarray, with_min: bool = False) -> dict[str, fl
     return {f"{prefix}_{k}": v for k, v in out.items()}
 
 
+def _estimated_approach(ds: xr.Dataset, leg: np.ndarray,
+                        goals: list[dict]) -> tuple[float, float]:
+    """The estimated closest approach to the final goal, and whether it is inside the disc.
+
+    Over the final leg's samples; inside: 1.0 or 0.0. What the boat itself would report: a
+    miss the truth records while the estimate passed inside the disc is the position
+    sensing's, not the controller's. With no estimate recorded (perfect sensing) the
+    estimate is the true position. NaN: the final leg was not started.
+    """
+    g = goals[-1]
+    on = leg == len(goals) - 1
+    if "est_x" in ds:
+        x, y = ds.est_x.values, ds.est_y.values
+    else:
+        x, y = ds.x.values, ds.y.values
+    d = np.hypot(x[on] - g["x"], y[on] - g["y"])
+    d = d[np.isfinite(d)]
+    if not d.size:
+        return float("nan"), float("nan")
+    closest = float(d.min())
+    return closest, float(closest <= g["radius"])
+
+
 def _leg_metrics(i: int, goal: dict, t: np.ndarray, p: np.ndarray, leg: np.ndarray,
                  dt: np.ndarray, low: np.ndarray, dist_path: np.ndarray, fb: np.ndarray,
                  solve_ms: np.ndarray, step_ms: np.ndarray) -> dict[str, Any]:
@@ -330,6 +353,7 @@ class RunResult:
         nl = ds.solver_time.values[:-1] * 1e3 if "solver_time" in ds else np.full(len(dt), np.nan)
         nl = nl[np.isfinite(nl)]
         cp = ds.cpu_time.values[:-1] * 1e3 if "cpu_time" in ds else np.full(len(dt), np.nan)
+        believed = _estimated_approach(ds, leg, goals)
         m: dict[str, Any] = {
             "controller": controller,
             "status": self.status,
@@ -342,6 +366,9 @@ class RunResult:
             "min_distance": current["min_distance"],
             "arrival_time": last["arrival_time"],
             "arrived": float(np.isfinite(last["arrival_time"])),
+            # the boat's own view: its estimated position (the truth with perfect sensing)
+            "min_distance_estimated": believed[0],
+            "arrived_estimated": believed[1],
             "elapsed_time": last["arrival_time"],
             "arrived_by_deadline": _by_deadline(self.scenario, last["arrival_time"]),
             "legs_total": len(goals),

@@ -29,7 +29,8 @@ __all__ = [
     "wilson_interval",
 ]
 
-SUMMARY_METRICS = ("final_distance", "min_distance", "arrival_time", "rmse_path",
+SUMMARY_METRICS = ("final_distance", "min_distance", "min_distance_estimated",
+                   "arrived_estimated", "arrival_time", "rmse_path",
                    "rmse_time", "time_low_controllability",
                    "time_low_controllability_stalled", "time_low_controllability_sailing",
                    "n_tacks", "fallbacks", "continuations", "cold_retries", "multiplier_resets",

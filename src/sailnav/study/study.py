@@ -534,7 +534,8 @@ def _fmt(v: float, nd: int = 2) -> str:
     return "n/a" if v is None or not np.isfinite(v) else f"{v:.{nd}f}"
 
 
-_UNITS = {"final_distance": "m", "min_distance": "m", "arrival_time": "s", "rmse_path": "m",
+_UNITS = {"final_distance": "m", "min_distance": "m", "min_distance_estimated": "m",
+          "arrived_estimated": "", "arrival_time": "s", "rmse_path": "m",
           "rmse_time": "m", "time_low_controllability": "s",
           "time_low_controllability_stalled": "s", "time_low_controllability_sailing": "s",
           "n_tacks": "", "fallbacks": "", "continuations": "", "cold_retries": "",

@@ -1,7 +1,10 @@
 """Scenario values that used to pass validation and then fail at run time are refused at load,
 naming the file and the key."""
 
+import tomllib
+
 import pytest
+import tomli_w
 
 from sailnav.errors import ConfigError
 from sailnav.study.commands import scenario_path
@@ -61,3 +64,24 @@ def test_a_planner_grid_too_large_for_memory_is_refused_at_load(tmp_path):
         load_scenario(p)
     msg = str(exc.value)
     assert str(p) in msg and "[planner]" in msg and "max_memory_mb" in msg
+
+
+@pytest.mark.parametrize("name, changes, named", [
+    ("comparison", {"start": {"x": 79.0, "y": 0.0}}, ("goal.x", "start")),
+    ("triangle", None, ("mission.waypoints.0", "start")),
+])
+def test_a_leg_that_starts_inside_its_goal_names_the_keys(tmp_path, name, changes, named):
+    doc = tomllib.loads(scenario_path(name).read_text())
+    if changes is None:  # the first mark moved onto the start
+        doc["mission"]["waypoints"][0].update(x=doc["start"]["x"] - 1.0,
+                                              y=doc["start"]["y"])
+    else:
+        for table, values in changes.items():
+            doc[table].update(values)
+    p = tmp_path / "inside.toml"
+    p.write_text(tomli_w.dumps(doc))
+    with pytest.raises(ConfigError) as exc:
+        load_scenario(p)
+    msg = str(exc.value)
+    assert str(p) in msg and "inside the goal radius" in msg
+    assert all(n in msg for n in named), msg

@@ -379,9 +379,10 @@ class Scenario(Strict):
             a = (self.start.x, self.start.y) if i == 0 else (legs[i - 1].x, legs[i - 1].y)
             dist = math.hypot(g.x - a[0], g.y - a[1])
             if dist <= g.radius:
-                raise ValueError(f"{where}: the leg starts inside the goal radius ({dist:.2f} "
-                                 f"m <= {g.radius} m)" if i else f"the start is inside the "
-                                 f"goal radius ({dist:.2f} m <= {g.radius} m)")
+                prev = f"mission.waypoints.{i - 1}" if i else "start"
+                raise ValueError(f"{where}: the leg starts inside the goal radius: {prev} is "
+                                 f"{dist:.2f} m from {where}.x, {where}.y, within "
+                                 f"{where}.radius = {g.radius} m; move one of them")
             if dist >= self.planner.r_max:
                 raise ValueError(f"planner.r_max ({self.planner.r_max} m) must exceed the "
                                  f"distance of every leg ({where}: {dist:.1f} m)")

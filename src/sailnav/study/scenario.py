@@ -163,8 +163,10 @@ class PlannerSpec(Strict):
     arrived: a missed approach detected inside the radius is carried through.
 
     ``replan_timing``: how a replanned reference is read, as ``timing`` (default ``None``:
-    ``timing`` itself). ``"progress"`` keeps a go-around's reference, whose turns the
-    planner's point mass makes at once, from running ahead of a boat that turns slower.
+    ``timing`` itself). ``"progress"`` reads a go-around's reference, whose turns the
+    planner's point mass makes at once, from the path point nearest the boat, so it runs
+    less far ahead of a boat that turns slower (no gain on the robustness matrix:
+    docs/tuning.md, "Carrying a go-around through").
     """
 
     mode: Literal["rollout", "online"] = "rollout"

@@ -179,3 +179,35 @@ def test_go_around_read_by_progress_is_the_clock_run_up_to_its_first_replan(held
 def test_replan_timing_with_an_online_planner_is_named():
     with pytest.raises(ConfigError, match="replan_timing"):
         _scenario(mode="online", replan_timing="progress")
+
+
+def test_the_first_replan_gate_applies_again_on_each_leg():
+    """A mission's next leg starts gated: the count of its replans starts from 0."""
+    from sailnav.loop.environment import Environment
+    from sailnav.loop.run import Legs
+
+    sc = load_scenario(scenario_path("triangle")).with_changes(
+        controller=LOS, planner={"at_end": "go_around", "replan_within": 10.0,
+                                 "replan_within_scope": "first", "replan_interval": 2.0})
+    legs = Legs(sc, Environment.realise(sc, np.random.default_rng(0)), horizon=10)
+    wind = np.array([4.0, np.pi])
+    late = 10_000.0  # far past any plan's end: the reference has run out
+
+    def replans_at(t, xy):
+        n = len(legs.replans)
+        legs.reference(t, np.array(xy, dtype=float), 0.0, wind)
+        return len(legs.replans) - n
+
+    goal = legs.goal  # the windward mark, (100, 0)
+    assert replans_at(late, goal + [-4.0, 0.0]) == 0  # closing: the first sample
+    assert replans_at(late + 0.2, goal + [-30.0, 0.0]) == 0  # receding, but 30 m off: gated
+    assert replans_at(late + 0.4, goal + [-5.0, 5.0]) == 0  # closing again
+    assert replans_at(late + 0.6, goal + [-6.0, 6.0]) == 1  # receding, 8.5 m off
+    assert replans_at(late + 10.0, goal + [-40.0, 0.0]) == 1  # receding 40 m off: not gated
+    # the windward mark reached: the wing mark's leg is gated again
+    assert legs.arrive(late + 21.0, np.r_[goal, np.zeros(6)], lambda t: wind) == "next"
+    goal, later = legs.goal, late + 1000.0  # the wing mark; its plan has run out too
+    assert replans_at(later, goal + [-40.0, 0.0]) == 0
+    assert replans_at(later + 2.0, goal + [-45.0, 0.0]) == 0  # receding 45 m off: gated
+    assert replans_at(later + 4.0, goal + [-8.0, 0.0]) == 0  # closing
+    assert replans_at(later + 6.0, goal + [-9.0, 0.0]) == 1  # receding inside 10 m

@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 from sailnav.errors import ConfigError
+from sailnav.loop.environment import Environment
+from sailnav.loop.run import Legs
 from sailnav.study import cache
 from sailnav.study.closedloop import run
 from sailnav.study.commands import scenario_path
@@ -148,9 +150,6 @@ def test_bad_replan_within_scope_is_named():
     ("time", None, "time"), ("time", "progress", "progress"),
     ("progress", None, "progress"), ("progress", "time", "time")])
 def test_replan_timing_reads_only_the_replanned_reference(timing, replan_timing, expect):
-    from sailnav.loop.environment import Environment
-    from sailnav.loop.run import Legs
-
     sc = _scenario(60.0, at_end="go_around", timing=timing, replan_timing=replan_timing)
     legs = Legs(sc, Environment.realise(sc, np.random.default_rng(0)), horizon=10)
     assert legs.provider.timing == timing  # the leg's own reference
@@ -183,9 +182,6 @@ def test_replan_timing_with_an_online_planner_is_named():
 
 def test_the_first_replan_gate_applies_again_on_each_leg():
     """A mission's next leg starts gated: the count of its replans starts from 0."""
-    from sailnav.loop.environment import Environment
-    from sailnav.loop.run import Legs
-
     sc = load_scenario(scenario_path("triangle")).with_changes(
         controller=LOS, planner={"at_end": "go_around", "replan_within": 10.0,
                                  "replan_within_scope": "first", "replan_interval": 2.0})

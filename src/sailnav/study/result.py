@@ -139,47 +139,34 @@ def _timing(prefix: str, ms: np.ndarray, with_min: bool = False) -> dict[str, fl
     return {f"{prefix}_{k}": v for k, v in out.items()}
 
 
-def _estimated_approach(ds: xr.Dataset, leg: np.ndarray,
-                        goals: list[dict]) -> tuple[float, float]:
-    """The estimated closest approach to the final goal, and whether it is inside the disc.
+def _leg_metrics(i: int, goal: dict, t: np.ndarray, p: np.ndarray, p_est: np.ndarray,
+                 leg: np.ndarray, dt: np.ndarray, low: np.ndarray, dist_path: np.ndarray,
+                 fb: np.ndarray, solve_ms: np.ndarray, step_ms: np.ndarray) -> dict[str, Any]:
+    """Metrics of leg ``i`` (its samples, and its steps: the intervals that start on it).
 
-    Over the final leg's samples; inside: 1.0 or 0.0. What the boat itself would report: a
-    miss the truth records while the estimate passed inside the disc is the position
-    sensing's, not the controller's. With no estimate recorded (perfect sensing) the
-    estimate is the true position. NaN: the final leg was not started.
+    ``p_est``: the estimated positions (the true ones with perfect sensing), for the closest
+    approach the boat itself saw and whether that came inside the goal's radius.
     """
-    g = goals[-1]
-    on = leg == len(goals) - 1
-    if "est_x" in ds:
-        x, y = ds.est_x.values, ds.est_y.values
-    else:
-        x, y = ds.x.values, ds.y.values
-    d = np.hypot(x[on] - g["x"], y[on] - g["y"])
-    d = d[np.isfinite(d)]
-    if not d.size:
-        return float("nan"), float("nan")
-    closest = float(d.min())
-    return closest, float(closest <= g["radius"])
-
-
-def _leg_metrics(i: int, goal: dict, t: np.ndarray, p: np.ndarray, leg: np.ndarray,
-                 dt: np.ndarray, low: np.ndarray, dist_path: np.ndarray, fb: np.ndarray,
-                 solve_ms: np.ndarray, step_ms: np.ndarray) -> dict[str, Any]:
-    """Metrics of leg ``i`` (its samples, and its steps: the intervals that start on it)."""
     idx = leg_samples(leg, i)
     steps = np.nonzero(leg[:-1] == i)[0]
     out: dict[str, Any] = {"leg": i, "goal_x": goal["x"], "goal_y": goal["y"],
                            "radius": goal["radius"], "started": bool(idx.size)}
     if not idx.size:
         out.update(arrival_time=np.nan, min_distance=np.nan, final_distance=np.nan,
+                   min_distance_estimated=np.nan, arrived_estimated=np.nan,
                    time_low_controllability=np.nan, rmse_path=np.nan, fallbacks=0)
         return out
     d = np.hypot(p[idx, 0] - goal["x"], p[idx, 1] - goal["y"])
     inside = np.nonzero(d <= goal["radius"])[0]
+    d_est = np.hypot(p_est[idx, 0] - goal["x"], p_est[idx, 1] - goal["y"])
+    d_est = d_est[np.isfinite(d_est)]  # the estimate's last sample is a pad
+    closest_est = float(d_est.min()) if d_est.size else np.nan
     out.update(
         start_time=float(t[idx[0]]),
         arrival_time=float(t[idx[inside[0]]]) if inside.size else np.nan,
         min_distance=float(d.min()), final_distance=float(d[-1]),
+        min_distance_estimated=closest_est,
+        arrived_estimated=float(closest_est <= goal["radius"]) if d_est.size else np.nan,
         time_low_controllability=float(np.sum(dt[steps][low[steps]])),
         rmse_path=float(np.sqrt(np.mean(dist_path[steps] ** 2))) if steps.size else np.nan,
         fallbacks=int(np.sum(fb[steps])),
@@ -345,7 +332,8 @@ class RunResult:
         fb = np.nan_to_num(ds.fallback.values[:-1]).astype(bool)
         leg = ds.leg.values if "leg" in ds else np.zeros(len(t), dtype=int)
         goals = goals_of(self.scenario)
-        self.legs = [_leg_metrics(i, g, t, p, leg, dt, low, dist_path, fb, st, sp)
+        p_est = np.column_stack([ds.est_x.values, ds.est_y.values]) if "est_x" in ds else p
+        self.legs = [_leg_metrics(i, g, t, p, p_est, leg, dt, low, dist_path, fb, st, sp)
                      for i, g in enumerate(goals)]
         last = self.legs[-1]
         current = self.legs[int(leg[-1])] if len(leg) else last  # the leg sailed at the end
@@ -353,7 +341,6 @@ class RunResult:
         nl = ds.solver_time.values[:-1] * 1e3 if "solver_time" in ds else np.full(len(dt), np.nan)
         nl = nl[np.isfinite(nl)]
         cp = ds.cpu_time.values[:-1] * 1e3 if "cpu_time" in ds else np.full(len(dt), np.nan)
-        believed = _estimated_approach(ds, leg, goals)
         m: dict[str, Any] = {
             "controller": controller,
             "status": self.status,
@@ -366,9 +353,9 @@ class RunResult:
             "min_distance": current["min_distance"],
             "arrival_time": last["arrival_time"],
             "arrived": float(np.isfinite(last["arrival_time"])),
-            # the boat's own view: its estimated position (the truth with perfect sensing)
-            "min_distance_estimated": believed[0],
-            "arrived_estimated": believed[1],
+            # the boat's own view of the final goal: its estimated position
+            "min_distance_estimated": last["min_distance_estimated"],
+            "arrived_estimated": last["arrived_estimated"],
             "elapsed_time": last["arrival_time"],
             "arrived_by_deadline": _by_deadline(self.scenario, last["arrival_time"]),
             "legs_total": len(goals),
